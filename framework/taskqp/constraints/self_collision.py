@@ -1,0 +1,106 @@
+"""``self_collision``: velocity damper on the distance of each self-collision pair (coal).
+
+For a pair at distance d with witness points p₁, p₂ and normal n (from body 1 to body 2),
+ḋ = nᵀ(J_{p₂} − J_{p₁}) q̇ =: J_d q̇. Within the interaction distance d_i the constraint is
+
+    ḋ + J_d q̈ dt ≥ −ξ (d − d_s)/(d_i − d_s),
+
+(the J̇q̇ term of d̈ is neglected, as in mc_rtc). ξ = 0 selects automatic damping: when the pair
+enters d_i, ξ = −ḋ (d_i − d_s)/(d − d_s) + offset, so the damper is satisfied on entry and the
+approach speed then decays with the distance. Rows exist only for pairs closer than d_i.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import numpy as np
+import pinocchio as pin
+from pydantic import Field
+
+from taskqp.constraints.base import INFINITY, Constraint, ConstraintConfig, ConstraintRows
+from taskqp.robot.model import RobotModel
+from taskqp.robot.state import RobotState
+
+Positive = Annotated[float, Field(gt=0)]
+
+
+class SelfCollisionConfig(ConstraintConfig):
+    interaction_distance: Positive = 0.05  # m, d_i, for pairs that do not set their own
+    safety_distance: Annotated[float, Field(ge=0)] = 0.01  # m, d_s
+    damping: Annotated[float, Field(ge=0)] = 0.0  # ξ (1/s); 0: automatic
+    damping_offset: Annotated[float, Field(ge=0)] = 0.1  # m/s added to automatic ξ (mc_rtc default)
+
+
+def _skew(p: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+
+
+class SelfCollision(Constraint):
+    """One row per geometry pair of the robot module's self-collision pairs that is within reach."""
+
+    Config = SelfCollisionConfig
+
+    def __init__(self, config: SelfCollisionConfig, robot: RobotModel, timestep: float) -> None:
+        super().__init__(config, robot, timestep)
+        self.cfg = config
+        geom = robot.geometry_model
+        self.pairs = robot.collision_pairs
+        n = len(self.pairs)
+        self.max_rows = n
+        self.d_i = np.array([p.interaction_distance or config.interaction_distance for p in self.pairs])
+        self.d_s = np.array([p.safety_distance if p.safety_distance is not None else config.safety_distance
+                             for p in self.pairs])
+        if np.any(self.d_s >= self.d_i):
+            from taskqp.errors import ConfigError
+
+            raise ConfigError("safety_distance must be below interaction_distance", loc=("safety_distance",))
+        cp = geom.collisionPairs
+        self._joints = [(geom.geometryObjects[cp[p.geometry_pair_index].first].parentJoint,
+                         geom.geometryObjects[cp[p.geometry_pair_index].second].parentJoint)
+                        for p in self.pairs]
+        self.distances = np.full(n, np.inf)  # m, last computed, for logs and tests
+        self._xi = np.zeros(n)
+        self._matrix = np.zeros((n, robot.nv))
+        self._lower = np.zeros(n)
+        self._upper = np.full(n, INFINITY)
+
+    def reset(self, state: RobotState) -> None:
+        self._xi[:] = 0.0
+
+    def _point_jacobian(self, state: RobotState, joint: int, point: np.ndarray) -> np.ndarray:
+        """3×nv Jacobian of a world point rigidly attached to ``joint``."""
+        if joint == 0:  # the fixed base
+            return np.zeros((3, self.robot.nv))
+        jac = state.joint_jacobian(joint)
+        origin = state.data.oMi[joint].translation
+        return jac[:3] - _skew(point - origin) @ jac[3:]
+
+    def update(self, state: RobotState) -> ConstraintRows:
+        geom, gdata = state.geometry()
+        pin.computeDistances(geom, gdata)
+        rows = 0
+        for k, pair in enumerate(self.pairs):
+            result = gdata.distanceResults[pair.geometry_pair_index]
+            d = result.min_distance
+            self.distances[k] = d
+            if d >= self.d_i[k]:
+                self._xi[k] = 0.0
+                continue
+            normal = np.asarray(result.normal)
+            j1, j2 = self._joints[k]
+            jd = normal @ (self._point_jacobian(state, j2, np.asarray(result.getNearestPoint2()))
+                           - self._point_jacobian(state, j1, np.asarray(result.getNearestPoint1())))
+            d_dot = float(jd @ state.v)
+            span = (d - self.d_s[k]) / (self.d_i[k] - self.d_s[k])
+            if self.cfg.damping > 0:
+                xi = self.cfg.damping
+            else:
+                if self._xi[k] == 0.0:
+                    self._xi[k] = max(-d_dot, 0.0) / max(span, 1e-6) + self.cfg.damping_offset
+                xi = self._xi[k]
+            self._matrix[rows] = jd
+            self._lower[rows] = (-xi * span - d_dot) / self.timestep
+            rows += 1
+        return ConstraintRows(matrix=self._matrix[:rows], row_lower=self._lower[:rows],
+                              row_upper=self._upper[:rows])

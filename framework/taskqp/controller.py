@@ -1,0 +1,244 @@
+"""The control loop (the paper's Algorithm 1), one timed stage after another.
+
+    read sensors → plugins.before → tasks/constraints at (q_d, q̇_d) → solve QP for q̈_d →
+    integrate q̇_d += q̈_d dt, q_d += q̇_d dt → τ_d = RNEA(q_d, q̇_d, q̈_d) → plugins.after →
+    write command → log
+
+Open loop (the paper's setting, and mc_rtc's for position-controlled robots) updates the model at
+the desired state; ``closed_loop`` resets q_d to the measured encoders before each solve. When the
+QP fails, the controller holds the last command (q̇_d = q̈_d = 0), counts and flags the failure,
+and tells the plugins; it never sends an unsolved command.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from taskqp.config import ControllerConfig, load_controller_config, validate_entry
+from taskqp.constraints.base import Constraint
+from taskqp.datastore import DataStore
+from taskqp.errors import ConfigError, SolverError
+from taskqp.interfaces.base import Command, RobotInterface, Sensors
+from taskqp.log import ParquetLog
+from taskqp.plugin import Plugin
+from taskqp.robot.model import RobotModel, load_robot
+from taskqp.robot.state import RobotState
+from taskqp.solver.qp import TaskQP
+from taskqp.tasks.base import Task
+
+STAGES = ("read", "before", "kinematics", "assemble", "solve", "integrate", "dynamics", "after", "write", "log")
+
+
+def _build(kind: str, data: dict[str, Any], file: str | None, loc: tuple[str | int, ...],
+           factory: Callable[[type, Any], Any]) -> Any:
+    cls, cfg = validate_entry(kind, data, file=file, loc=loc)
+    try:
+        return factory(cls, cfg)
+    except ConfigError as exc:
+        raise exc.located(file=file, prefix=loc) from None
+
+
+class Controller:
+    """Owns the robot state, the tasks, constraints, solver, plugins, interface and log."""
+
+    def __init__(self, config: ControllerConfig, *, file: str | None = None, robot: RobotModel | None = None,
+                 log_path: str | None = None) -> None:
+        self.config = config
+        self.file = file
+        try:
+            self.robot = robot or load_robot(config.robot)
+        except ConfigError as exc:
+            raise exc if exc.file else exc.located(file=file, prefix=("robot",)) from None
+        self.dt = config.timestep
+        nv = self.robot.nv
+        self.state = RobotState(self.robot)
+        self.q_d = self.robot.default_q.copy()
+        self.qdot_d = np.zeros(nv)
+        self.qddot_d = np.zeros(nv)
+        self.tau_d = np.zeros(nv)
+        self.q_measured = self.q_d.copy()
+        self.sensors: Sensors | None = None
+        self.time = 0.0  # s since start, controller clock
+        self.iteration = 0
+        self.solver_failures = 0
+        self.solver_failed = False  # this iteration held the command
+        self.last_error: SolverError | None = None
+        self.datastore = DataStore()
+        self.timings = dict.fromkeys(STAGES, 0.0)  # µs, last iteration
+
+        self.tasks: dict[str, Task] = {}
+        for i, data in enumerate(config.tasks):
+            task = _build("tasks", data, file, ("tasks", i), lambda cls, cfg: cls(cfg, self.robot))
+            self.tasks[task.name] = task
+        self.constraints: dict[str, Constraint] = {}
+        for i, data in enumerate(config.constraints):
+            c = _build("constraints", data, file, ("constraints", i), lambda cls, cfg: cls(cfg, self.robot, self.dt))
+            self.constraints[c.name] = c
+        try:
+            self.qp = TaskQP(list(self.tasks.values()), list(self.constraints.values()), nv, config.solver)
+        except ConfigError as exc:
+            raise exc.located(file=file) from None
+        self.plugins: list[Plugin] = [
+            _build("plugins", data, file, ("plugins", i), lambda cls, cfg: cls(cfg, self))
+            for i, data in enumerate(config.plugins)
+        ]
+        self.interface: RobotInterface = _build(
+            "interfaces", config.interface, file, ("interface",),
+            lambda cls, cfg: cls(cfg, self.robot.joint_names, self.dt, self.robot))
+        self._log_path = log_path if log_path is not None else config.log.path
+        self.log: ParquetLog | None = None
+        self._started = False
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, *, log_path: str | None = None) -> Controller:
+        config, file = load_controller_config(path)
+        return cls(config, file=file, log_path=log_path)
+
+    # -- lifecycle -----------------------------------------------------------------------------
+    def start(self) -> None:
+        """Connect, take the measured posture as q_d (q̇_d = 0), reset tasks, constraints, plugins."""
+        self.sensors = self.interface.start(self.robot.default_q)
+        self.q_measured = self.sensors.q.copy()
+        self.q_d[:] = np.clip(self.q_measured, self.robot.limits.lower, self.robot.limits.upper)
+        self.qdot_d[:] = 0.0
+        self.state.update(self.q_d, self.qdot_d)
+        for task in self.tasks.values():
+            task.reset(self.state)
+        for c in self.constraints.values():
+            c.reset(self.state)
+        for plugin in self.plugins:
+            plugin.reset(self)
+        if self._log_path:
+            self.log = ParquetLog(self._log_path, self._log_columns(), self.config.log.flush_every,
+                                  metadata={"joints": ",".join(self.robot.joint_names), "timestep": str(self.dt),
+                                            "robot": self.robot.module.name})
+        self._started = True
+
+    def stop(self) -> None:
+        """Close the log and the interface; safe to call twice."""
+        if self.log is not None:
+            self.log.close()
+        self.interface.stop()
+        self._started = False
+
+    def run(self, duration: float | None = None, *, should_stop: Callable[[], bool] | None = None) -> int:
+        """Start, step for ``duration`` s (config's if None; forever if both None), stop. Returns steps."""
+        duration = duration if duration is not None else self.config.duration
+        steps = None if duration is None else round(duration / self.dt)
+        self.start()
+        done = 0
+        try:
+            while steps is None or done < steps:
+                if should_stop is not None and should_stop():
+                    break
+                self.step()
+                done += 1
+        finally:
+            self.stop()
+        return done
+
+    # -- one iteration -------------------------------------------------------------------------
+    def step(self) -> None:
+        """One control iteration; see the module docstring."""
+        clock = time.perf_counter_ns
+        t = self.timings
+        t0 = clock()
+        if self.iteration > 0 or self.interface.drives_clock:
+            self.sensors = self.interface.read()
+        assert self.sensors is not None, "start() first"
+        self.q_measured = self.sensors.q
+        t1 = clock()
+        for plugin in self.plugins:
+            plugin.before(self)
+        t2 = clock()
+        if self.config.integration == "closed_loop":
+            self.q_d[:] = self.q_measured
+        self.state.update(self.q_d, self.qdot_d)
+        t3 = clock()
+        self.solver_failed = False
+        try:
+            problem = self.qp.build(self.state)
+            t4 = clock()
+            qddot = self.qp.solve_built(problem)
+        except SolverError as exc:
+            t4 = clock()
+            self._hold(exc)
+        else:
+            self.qddot_d[:] = qddot
+        t5 = clock()
+        self.qdot_d += self.qddot_d * self.dt
+        self.q_d += self.qdot_d * self.dt
+        t6 = clock()
+        self.tau_d[:] = pin.rnea(self.robot.model, self.state.data, self.q_d, self.qdot_d, self.qddot_d)
+        t7 = clock()
+        for plugin in self.plugins:
+            plugin.after(self)
+        t8 = clock()
+        self.interface.write(Command(self.q_d.copy(), self.qdot_d.copy(), self.tau_d.copy(), self.sensors.seq))
+        t9 = clock()
+        for name, a, b in zip(STAGES, (t0, t1, t2, t3, t4, t5, t6, t7, t8), (t1, t2, t3, t4, t5, t6, t7, t8, t9),
+                              strict=False):
+            t[name] = (b - a) * 1e-3
+        if self.log is not None:
+            self._log_row()
+        t["log"] = (clock() - t9) * 1e-3
+        self.iteration += 1
+        self.time += self.dt
+
+    def _hold(self, error: SolverError) -> None:
+        self.solver_failed = True
+        self.solver_failures += 1
+        self.last_error = error
+        self.qddot_d[:] = 0.0
+        self.qdot_d[:] = 0.0
+        for plugin in self.plugins:
+            plugin.on_solver_failure(self, error)
+
+    # -- log -----------------------------------------------------------------------------------
+    def _log_columns(self) -> list[str]:
+        joints = self.robot.joint_names
+        cols = ["t", "iteration", "seq"]
+        for prefix in ("q", "q_d", "qdot_d", "qddot_d", "tau_d"):
+            cols += [f"{prefix}.{j}" for j in joints]
+        cols += [f"error.{name}" for name in self.tasks]
+        cols += [f"active.{name}" for name in self.constraints]
+        cols += ["solver.ok", "solver.iterations", "solver.failures"]
+        cols += [f"time.{s}" for s in STAGES]
+        self._plugin_keys = [(p, list(p.log_values())) for p in self.plugins]
+        cols += [f"{p.name}.{k}" for p, keys in self._plugin_keys for k in keys]
+        return cols
+
+    def _log_row(self) -> None:
+        assert self.log is not None and self.sensors is not None
+        row = self.log.row()
+        n = self.robot.nv
+        row[0], row[1], row[2] = self.time, self.iteration, self.sensors.seq
+        i = 3
+        for vec in (self.q_measured, self.q_d, self.qdot_d, self.qddot_d, self.tau_d):
+            row[i : i + n] = vec
+            i += n
+        for task in self.tasks.values():
+            row[i] = task.error_norm()
+            i += 1
+        active = self.qp.active_rows(self.qddot_d) if not self.solver_failed else [0] * len(self.constraints)
+        row[i : i + len(active)] = active
+        i += len(active)
+        last = self.qp.last
+        row[i] = 0.0 if self.solver_failed else 1.0
+        row[i + 1] = last.iterations if last is not None else 0
+        row[i + 2] = self.solver_failures
+        i += 3
+        for s in STAGES:
+            row[i] = self.timings[s]
+            i += 1
+        for plugin, keys in self._plugin_keys:
+            values = plugin.log_values()
+            for k in keys:
+                row[i] = values[k]
+                i += 1

@@ -1,0 +1,54 @@
+"""Domain errors. Every user-facing failure is one of these, printed as one line by the CLI."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+def format_location(loc: Sequence[str | int]) -> str:
+    """Render a key path such as ``("tasks", 1, "stiffness")`` as ``tasks[1].stiffness``."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out or "<root>"
+
+
+class TaskqpError(Exception):
+    """Base of all taskqp errors; ``str(err)`` is a complete one-line message."""
+
+
+class ConfigError(TaskqpError):
+    """Bad input in a YAML file: names the file, the key path and the reason."""
+
+    def __init__(self, reason: str, *, file: str | None = None, loc: Sequence[str | int] = ()) -> None:
+        self.file = file
+        self.loc = tuple(loc)
+        self.reason = reason
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        parts = [p for p in (self.file, format_location(self.loc) if self.loc else None) if p]
+        return ": ".join([*parts, self.reason])
+
+    def located(self, *, file: str | None = None, prefix: Sequence[str | int] = ()) -> ConfigError:
+        """The same error placed inside a file and under a key prefix."""
+        return ConfigError(self.reason, file=self.file or file, loc=(*prefix, *self.loc))
+
+
+class RegistryError(TaskqpError):
+    """A plugin registry problem: unknown name, duplicate provider, broken entry point."""
+
+
+class SolverError(TaskqpError):
+    """The QP could not be solved; carries the problem for inspection."""
+
+    def __init__(self, message: str, problem: object | None = None) -> None:
+        self.problem = problem
+        super().__init__(message)
+
+
+class InterfaceError(TaskqpError):
+    """The robot interface failed: robot gone, protocol mismatch, timeout."""

@@ -1,0 +1,112 @@
+"""Assemble the QP over q̈ from task rows and constraint rows, once per step, into fixed buffers."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from taskqp.constraints.base import INFINITY, Constraint, ConstraintRows
+from taskqp.errors import SolverError
+from taskqp.robot.state import RobotState
+from taskqp.solver.backends import SolverConfig, make_backend
+from taskqp.solver.problem import QPProblem, SolverResult
+from taskqp.tasks.base import Task
+
+
+class TaskQP:
+    """min Σ ‖A_i q̈ − b_i‖² + λ‖q̈‖² under every constraint's bounds and rows."""
+
+    def __init__(self, tasks: Sequence[Task], constraints: Sequence[Constraint], nv: int,
+                 config: SolverConfig) -> None:
+        self.tasks = list(tasks)
+        self.constraints = list(constraints)
+        self.nv = nv
+        self.config = config
+        rows = sum(t.dim for t in self.tasks)
+        self._A = np.zeros((rows, nv))
+        self._b = np.zeros(rows)
+        self._task_slices = []
+        start = 0
+        for task in self.tasks:
+            self._task_slices.append(slice(start, start + task.dim))
+            start += task.dim
+        self._row_slices = []
+        start = 0
+        for c in self.constraints:
+            self._row_slices.append(slice(start, start + c.max_rows))
+            start += c.max_rows
+        self.problem = QPProblem.allocate(nv, start)
+        self._reg = config.regularization * np.eye(nv)
+        self.backend = make_backend(config, nv, start)
+        self.constraint_rows: list[ConstraintRows] = []
+        self.last: SolverResult | None = None
+
+    def build(self, state: RobotState) -> QPProblem:
+        """Update every task and constraint at ``state`` and fill the problem buffers."""
+        for task, rows in zip(self.tasks, self._task_slices, strict=True):
+            task.update(state)
+            self._A[rows] = task.A
+            self._b[rows] = task.b
+        p = self.problem
+        np.matmul(self._A.T, self._A, out=p.H)
+        p.H += self._reg
+        np.matmul(self._b, self._A, out=p.g)
+        np.negative(p.g, out=p.g)
+        p.lower[:] = -INFINITY
+        p.upper[:] = INFINITY
+        self.constraint_rows = []
+        for c, rows in zip(self.constraints, self._row_slices, strict=True):
+            r = c.update(state)
+            self.constraint_rows.append(r)
+            if r.lower is not None:
+                np.maximum(p.lower, r.lower, out=p.lower)
+            if r.upper is not None:
+                np.minimum(p.upper, r.upper, out=p.upper)
+            used = r.rows
+            block = p.C[rows]
+            if used:
+                if used > c.max_rows:
+                    raise SolverError(f"constraint {c.name!r} gave {used} rows, more than max_rows={c.max_rows}")
+                block[:used] = r.matrix
+                p.row_lower[rows.start : rows.start + used] = r.row_lower
+                p.row_upper[rows.start : rows.start + used] = r.row_upper
+            if used < c.max_rows:
+                block[used:] = 0.0
+                p.row_lower[rows.start + used : rows.stop] = -INFINITY
+                p.row_upper[rows.start + used : rows.stop] = INFINITY
+        return p
+
+    def solve(self, state: RobotState) -> np.ndarray:
+        """q̈ (rad/s²) at ``state``; raises :class:`SolverError` carrying a copy of the problem on failure."""
+        return self.solve_built(self.build(state))
+
+    def solve_built(self, problem: QPProblem) -> np.ndarray:
+        """Solve what :meth:`build` filled in."""
+        if np.any(problem.lower > problem.upper):
+            bad = int(np.argmax(problem.lower - problem.upper))
+            raise SolverError(f"empty bounds on joint {bad}: {problem.lower[bad]:.6g} > {problem.upper[bad]:.6g}",
+                              problem.copy())
+        result = self.backend.solve(problem)
+        self.last = result
+        if not result.ok:
+            raise SolverError(f"QP backend {self.config.backend!r} failed: {result.status}", problem.copy())
+        # Box bounds are hard: remove the solver's tolerance-level excursions past them.
+        np.clip(result.x, problem.lower, problem.upper, out=result.x)
+        return result.x
+
+    def active_rows(self, x: np.ndarray, tol: float = 1e-6) -> list[int]:
+        """Per constraint, how many of its bounds and rows are active at x."""
+        p = self.problem
+        counts = []
+        for r, rows in zip(self.constraint_rows, self._row_slices, strict=True):
+            n = 0
+            if r.lower is not None:
+                n += int(np.count_nonzero(x - r.lower <= tol))
+            if r.upper is not None:
+                n += int(np.count_nonzero(r.upper - x <= tol))
+            if r.rows:
+                cx = p.C[rows.start : rows.start + r.rows] @ x
+                n += int(np.count_nonzero((cx - r.row_lower <= tol) | (r.row_upper - cx <= tol)))
+            counts.append(n)
+        return counts

@@ -1,0 +1,109 @@
+"""The task contract.
+
+A task drives a quantity with error e(q) (dimension ``dim``) whose velocity is J q̇ and whose
+acceleration is J q̈ + J̇q̇. Its desired acceleration is a stiffness/damping law
+
+    a* = −K e − D ė + a_ref,   ė = J q̇ − v_ref,   D = 2√K by default,
+
+and its cost is w ‖W (J q̈ + J̇q̇ − a*)‖², given to the solver as rows A q̈ ≈ b with
+A = √w W J and b = √w W (a* − J̇q̇). Subclasses implement :meth:`Task.compute` (e, J, J̇q̇) and
+:meth:`Task.reset`; the base class does the rest. Rows are backend-neutral numpy arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import Annotated, ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from taskqp.robot.model import RobotModel
+from taskqp.robot.state import RobotState
+
+NonNegative = Annotated[float, Field(ge=0)]
+
+
+class TaskConfig(BaseModel):
+    """Keys every task accepts in YAML."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    type: str
+    name: str | None = None  # defaults to the type; unique among tasks
+    weight: NonNegative = 1.0
+    stiffness: NonNegative = 1.0  # 1/s²
+    damping: NonNegative | None = None  # 1/s; None: 2√stiffness (critical damping)
+    dim_weight: list[NonNegative] | None = None  # one per task dimension
+    joints: list[str] | None = None  # joints the task may use; None: all controlled joints
+
+
+class Task(ABC):
+    """Base of all tasks; see the module docstring for the math."""
+
+    Config: ClassVar[type[TaskConfig]] = TaskConfig
+    dim: int
+
+    def __init__(self, config: TaskConfig, robot: RobotModel) -> None:
+        """Build from a validated config; unknown joints/frames raise ConfigError with a key path."""
+        self.config = config
+        self.robot = robot
+        self.name = config.name or config.type
+        self.weight = config.weight
+        self.stiffness = config.stiffness
+        self._damping = config.damping
+        nv = robot.nv
+        self.error = np.zeros(self.dim)
+        self.error_velocity = np.zeros(self.dim)
+        self.jacobian = np.zeros((self.dim, nv))
+        self.jdot_qdot = np.zeros(self.dim)
+        self.ref_velocity = np.zeros(self.dim)
+        self.ref_acceleration = np.zeros(self.dim)
+        self.desired_acceleration = np.zeros(self.dim)
+        self.A = np.zeros((self.dim, nv))
+        self.b = np.zeros(self.dim)
+        if config.dim_weight is not None and len(config.dim_weight) != self.dim:
+            from taskqp.errors import ConfigError
+
+            raise ConfigError(f"needs {self.dim} values, got {len(config.dim_weight)}", loc=("dim_weight",))
+        self.dim_weight = np.ones(self.dim) if config.dim_weight is None else np.array(config.dim_weight)
+        self.selection: np.ndarray | None = None
+        if config.joints is not None:
+            mask = np.zeros(nv, dtype=bool)
+            for i, joint in enumerate(config.joints):
+                mask[robot.joint_index(joint, loc=("joints", i))] = True
+            self.selection = mask
+
+    @property
+    def damping(self) -> float:
+        return 2.0 * math.sqrt(self.stiffness) if self._damping is None else self._damping
+
+    @damping.setter
+    def damping(self, value: float | None) -> None:
+        self._damping = value
+
+    @abstractmethod
+    def reset(self, state: RobotState) -> None:
+        """Called at controller start: targets not given in the config become the current value."""
+
+    @abstractmethod
+    def compute(self, state: RobotState) -> None:
+        """Fill ``self.error``, ``self.jacobian`` and ``self.jdot_qdot`` at ``state``."""
+
+    def update(self, state: RobotState) -> None:
+        """Compute e, J, J̇q̇, then a* and the weighted rows (A, b)."""
+        self.compute(state)
+        if self.selection is not None:
+            self.jacobian[:, ~self.selection] = 0.0
+        np.subtract(self.jacobian @ state.v, self.ref_velocity, out=self.error_velocity)
+        a = self.desired_acceleration
+        np.multiply(self.error, -self.stiffness, out=a)
+        a -= self.damping * self.error_velocity
+        a += self.ref_acceleration
+        scale = math.sqrt(self.weight) * self.dim_weight
+        np.multiply(self.jacobian, scale[:, None], out=self.A)
+        np.multiply(a - self.jdot_qdot, scale, out=self.b)
+
+    def error_norm(self) -> float:
+        return float(np.linalg.norm(self.error))

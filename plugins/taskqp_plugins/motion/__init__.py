@@ -1,0 +1,1 @@
+"""Motion generators: plugins that move posture targets (scripted sequences, random set-points)."""
