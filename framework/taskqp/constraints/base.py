@@ -19,6 +19,16 @@ from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 
 INFINITY = 1e20  # what QP backends take for "unbounded"
+MIN_DAMPER_SPAN = 0.1  # (d − d_s)/(d_i − d_s) floor when choosing automatic ξ: entering deep inside
+# the zone (or past d_s) must not make ξ, and so the demanded push-back, explode.
+
+
+def automatic_damping(approach_speed: np.ndarray, span: np.ndarray, offset: float) -> np.ndarray:
+    """mc_rtc's automatic ξ on entering the zone: satisfied on entry, plus ``offset``.
+
+    ``approach_speed`` is −ḋ (positive when closing in), ``span`` is (d − d_s)/(d_i − d_s).
+    """
+    return np.maximum(approach_speed, 0.0) / np.maximum(span, MIN_DAMPER_SPAN) + offset
 
 
 class ConstraintConfig(BaseModel):

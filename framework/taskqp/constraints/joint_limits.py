@@ -22,7 +22,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
-from taskqp.constraints.base import Constraint, ConstraintConfig, ConstraintRows
+from taskqp.constraints.base import Constraint, ConstraintConfig, ConstraintRows, automatic_damping
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 
@@ -70,8 +70,8 @@ class JointLimits(Constraint):
             xi = np.full_like(d, self.cfg.damping)
         else:
             entering = inside & (xi_auto == 0.0)
-            ratio = (self.d_i - self.d_s) / np.maximum(d - self.d_s, 1e-9)
-            xi_auto[entering] = np.maximum(approach[entering], 0.0) * ratio[entering] + self.cfg.damping_offset
+            span = (d - self.d_s) / (self.d_i - self.d_s)
+            xi_auto[entering] = automatic_damping(approach[entering], span[entering], self.cfg.damping_offset)
             xi_auto[~inside] = 0.0
             xi = xi_auto
         return np.where(inside, xi * (d - self.d_s) / (self.d_i - self.d_s), np.inf)
@@ -86,8 +86,8 @@ class JointLimits(Constraint):
         stop_lo = -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * d_lo)
         v_hi = np.minimum(self.v_max, stop_up)
         v_lo = -np.minimum(self.v_max, stop_lo)
-        hard_lo = np.maximum((v_lo - v) / dt, -a)
-        hard_hi = np.minimum((v_hi - v) / dt, a)
+        hard_lo = np.clip((v_lo - v) / dt, -a, a)
+        hard_hi = np.clip((v_hi - v) / dt, -a, a)
         hard_hi = np.maximum(hard_hi, hard_lo)  # from a non-viable start, brake as hard as allowed
         damp_hi = (np.minimum(self._damper(d_up, v, self._xi_upper), v_hi) - v) / dt
         damp_lo = (-np.minimum(self._damper(d_lo, -v, self._xi_lower), -v_lo) - v) / dt

@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 from pydantic import Field
 
-from taskqp.constraints.base import INFINITY, Constraint, ConstraintConfig, ConstraintRows
+from taskqp.constraints.base import INFINITY, Constraint, ConstraintConfig, ConstraintRows, automatic_damping
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 
@@ -97,7 +97,7 @@ class SelfCollision(Constraint):
                 xi = self.cfg.damping
             else:
                 if self._xi[k] == 0.0:
-                    self._xi[k] = max(-d_dot, 0.0) / max(span, 1e-6) + self.cfg.damping_offset
+                    self._xi[k] = automatic_damping(np.array(-d_dot), np.array(span), self.cfg.damping_offset)
                 xi = self._xi[k]
             self._matrix[rows] = jd
             self._lower[rows] = (-xi * span - d_dot) / self.timestep

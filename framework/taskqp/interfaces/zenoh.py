@@ -1,0 +1,169 @@
+"""``zenoh``: the controller's end of the robot link (docs/protocol.md, docs/zenoh.md).
+
+``start`` opens a Zenoh session, asks the robot process for its ``info`` and refuses a robot whose
+protocol version, joint order or control period differs from the controller's, then waits for the
+first state. ``read`` blocks until the robot's next state: the robot drives the clock. It raises
+:class:`~taskqp.errors.InterfaceError` when no state arrives within ``timeout`` or when the robot's
+liveliness token disappears, so a stopped robot process never hangs the controller.
+"""
+
+from __future__ import annotations
+
+import queue
+import time
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import zenoh
+from pydantic import Field
+
+from taskqp import protocol as p
+from taskqp.errors import InterfaceError
+from taskqp.interfaces.base import Command, InterfaceConfig, RobotInterface, Sensors
+from taskqp.zenoh_config import DEFAULT_ENDPOINT, open_session
+
+_INFO_QUERY_TIMEOUT = 0.5  # s per attempt; start() retries until connect_timeout
+
+
+class _RobotLeft:
+    """Put in the state queue when the robot's liveliness token goes away."""
+
+
+def query_info(session: zenoh.Session, keys: p.Keys, timeout: float) -> p.Info | None:
+    """The robot's :class:`~taskqp.protocol.Info`, retrying until ``timeout`` s; None if nobody answered."""
+    deadline = time.monotonic() + timeout
+    while True:
+        for reply in session.get(keys.info, timeout=min(_INFO_QUERY_TIMEOUT, max(timeout, 0.01))):
+            if reply.ok is not None:
+                return p.Info.from_json(reply.ok.payload.to_bytes())
+        if time.monotonic() >= deadline:
+            return None
+        time.sleep(0.05)  # no route yet: the link is still being established
+
+
+class ZenohInterface(RobotInterface):
+    """A robot process (``taskqp sim``, or a bridge to a real robot) reached over Zenoh."""
+
+    drives_clock = True
+
+    class Config(InterfaceConfig):
+        type: Literal["zenoh"]
+        robot: str | None = None  # key prefix taskqp/<robot>/; default: the robot module's name
+        zenoh_config: str | None = None  # JSON5 file; default: loopback peer (etc/zenoh/controller.json5)
+        endpoint: str = DEFAULT_ENDPOINT  # where the robot listens; overrides the file's only when written
+        timeout: Annotated[float, Field(gt=0)] = 2.0  # s without a state before read() fails
+        connect_timeout: Annotated[float, Field(gt=0)] = 10.0  # s for the robot to answer at start
+
+    def __init__(self, config: InterfaceConfig, joint_names: list[str], timestep: float, robot: Any) -> None:
+        super().__init__(config, joint_names, timestep, robot)
+        assert isinstance(config, ZenohInterface.Config)
+        self.cfg = config
+        name = config.robot or (robot.module.name if robot is not None else None)
+        if name is None:
+            raise InterfaceError("zenoh interface: no robot name (set interface.robot)")
+        self.keys = p.Keys(name)
+        self.layout = p.JointLayout(joint_names)
+        self.info: p.Info | None = None
+        self._session: zenoh.Session | None = None
+        self._states: queue.SimpleQueue[bytes | _RobotLeft] = queue.SimpleQueue()
+        self._pending: Sensors | None = None  # start()'s state, returned again by the first read()
+        self._last_seq = -1
+        self._last_stamp = 0.0
+        self._skipped = 0
+
+    # -- lifecycle -----------------------------------------------------------------------------------
+    def start(self, initial_q: np.ndarray) -> Sensors:
+        explicit = "endpoint" in self.cfg.model_fields_set or self.cfg.zenoh_config is None
+        self._session = open_session("controller", self.cfg.zenoh_config,
+                                     endpoint=self.cfg.endpoint if explicit else None)
+        s, k = self._session, self.keys
+        try:
+            s.declare_subscriber(k.state, self._on_state)
+            info = query_info(s, k, self.cfg.connect_timeout)
+            if info is None:
+                where = self.cfg.endpoint if explicit else self.cfg.zenoh_config
+                raise InterfaceError(f"no robot process answered on {k.info} within {self.cfg.connect_timeout} s "
+                                     f"({where}); start one with `taskqp sim {k.robot}`")
+            info.check(self.layout, self.timestep)
+            self.info = info
+            # history: a token declared before this subscriber is reported too (a plain query can miss it)
+            s.liveliness().declare_subscriber(k.alive_robot, self._on_robot_alive, history=True)
+            self._publisher = s.declare_publisher(k.command, express=True,
+                                                  congestion_control=zenoh.CongestionControl.BLOCK)
+            s.liveliness().declare_token(k.alive_controller)
+            self._pending = self._next(self.cfg.connect_timeout)
+        except BaseException:
+            self.stop()
+            raise
+        return self._pending
+
+    def read(self) -> Sensors:
+        if self._session is None:
+            raise InterfaceError("zenoh interface: read() before start() or after stop()")
+        if self._pending is not None:
+            sensors, self._pending = self._pending, None
+            return self._newest(sensors)
+        return self._newest(self._next(self.cfg.timeout))
+
+    def write(self, command: Command) -> None:
+        if self._session is None:
+            raise InterfaceError("zenoh interface: write() before start() or after stop()")
+        msg = p.CommandMsg(command.seq, command.q, command.qdot, command.tau, self._last_stamp)
+        try:
+            self._publisher.put(p.encode_command(self.layout, msg))
+        except zenoh.ZError as exc:
+            raise InterfaceError(f"cannot publish on {self.keys.command}: {exc}") from None
+
+    def stop(self) -> None:
+        session, self._session = self._session, None
+        if session is not None:
+            session.close()  # undeclares the controller's token, subscribers and publisher
+
+    # -- states --------------------------------------------------------------------------------------
+    def _on_state(self, sample: zenoh.Sample) -> None:
+        self._states.put(sample.payload.to_bytes())
+
+    def _on_robot_alive(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            self._states.put(_RobotLeft())
+
+    def _decode(self, item: bytes | _RobotLeft) -> Sensors | None:
+        """Sensors of a new state; None for a repeat (lockstep republishes unanswered states)."""
+        if isinstance(item, _RobotLeft):
+            raise InterfaceError(f"robot process on {self.keys.prefix} left (its liveliness token is gone)")
+        received_ns = time.monotonic_ns()
+        msg = p.decode_state(self.layout, item)
+        if msg.seq <= self._last_seq:
+            return None
+        self._last_seq, self._last_stamp = msg.seq, msg.stamp
+        c = msg.counters
+        extra = {"refused": c.refused, "clamped": c.clamped, "watchdog_holds": c.watchdog_holds,
+                 "last_applied_seq": msg.last_applied_seq, "round_trip_ns": msg.round_trip_ns,
+                 "holding": msg.holding, "latency_ns": received_ns - msg.send_ns, "skipped": self._skipped}
+        return Sensors(q=msg.q, seq=msg.seq, stamp=msg.stamp, extra=extra)
+
+    def _next(self, timeout: float) -> Sensors:
+        deadline = time.monotonic() + timeout
+        while True:
+            remaining = deadline - time.monotonic()
+            try:
+                item = self._states.get(timeout=max(remaining, 0.0))
+            except queue.Empty:
+                raise InterfaceError(f"robot process stopped publishing on {self.keys.state} for "
+                                     f"{timeout} s") from None
+            sensors = self._decode(item)
+            if sensors is not None:
+                return sensors
+
+    def _newest(self, sensors: Sensors) -> Sensors:
+        """Skip to the newest queued state: a late controller answers the present, not a backlog."""
+        while True:
+            try:
+                item = self._states.get_nowait()
+            except queue.Empty:
+                return sensors
+            newer = self._decode(item)
+            if newer is not None:
+                self._skipped += 1
+                newer.extra["skipped"] = self._skipped
+                sensors = newer

@@ -1,0 +1,427 @@
+"""The taskqp wire protocol between a robot process and a controller (docs/protocol.md).
+
+Every binary message is a 40-byte header followed by a body; all fields are little endian and
+naturally aligned, joint vectors are float64 in the robot's joint order. The header carries a CRC32
+of the joint names so that a controller built for another joint order is refused on the first
+message, not after it has driven the wrong joints. ``info`` (a query reply) is JSON.
+
+Decoding never trusts its input: anything malformed raises :class:`ProtocolError`, an
+:class:`~taskqp.errors.InterfaceError` that also carries the header's sequence number when the
+header itself could be read.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import struct
+import time
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+
+from taskqp.errors import ConfigError, InterfaceError
+
+PROTOCOL_VERSION = 1
+MAGIC = b"TKQP"
+
+# magic, version, kind, flags, joint count, reserved, joint hash, seq, stamp (s), send time (ns)
+HEADER = struct.Struct("<4sHBBHHIQdq")
+STATE_FIXED = struct.Struct("<IIIIqq")  # refused, clamped, watchdog holds, flags, last applied seq, round trip
+TOUCH_FIXED = struct.Struct("<3d3dddH")  # point, force, duration, ramp, link name length
+TRUTH_FIXED = struct.Struct("<HHI")  # entry count, reserved, hash of the robot's link list
+TRUTH_ENTRY = struct.Struct("<H6x6d3d")  # link index, padding, external wrench, contact force
+
+STATE_HOLDING = 1  # state flags: the watchdog is holding position this cycle
+STATE_LOCKSTEP = 2  # the robot's clock waits for the controller
+
+_F8 = np.dtype("<f8")
+
+
+class Kind(IntEnum):
+    STATE = 1
+    COMMAND = 2
+    TOUCH = 3
+    TRUTH = 4
+
+
+class ProtocolError(InterfaceError):
+    """A message that cannot be accepted; ``seq`` is its header's sequence number when readable."""
+
+    def __init__(self, message: str, seq: int | None = None) -> None:
+        super().__init__(message)
+        self.seq = seq
+
+
+def names_hash(names: Sequence[str]) -> int:
+    """CRC32 of the names joined by ``\\n`` (UTF-8): identifies a joint (or link) order."""
+    return zlib.crc32("\n".join(names).encode())
+
+
+class JointLayout:
+    """The joint order both ends agree on: names, count and hash."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.names = tuple(names)
+        self.n = len(self.names)
+        self.hash = names_hash(self.names)
+        if self.n > 0xFFFF:
+            raise InterfaceError(f"{self.n} joints: the protocol carries at most 65535")
+
+
+# -- key expressions -------------------------------------------------------------------------------
+_KEY_SAFE = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+@dataclass(frozen=True)
+class Keys:
+    """The key expressions of one robot, all under ``taskqp/<robot>/``."""
+
+    robot: str
+
+    def __post_init__(self) -> None:
+        if not _KEY_SAFE.match(self.robot):
+            raise ConfigError(f"robot name {self.robot!r} cannot be a key expression chunk (use [A-Za-z0-9_.-])")
+
+    @property
+    def prefix(self) -> str:
+        return f"taskqp/{self.robot}"
+
+    @property
+    def state(self) -> str:
+        return f"{self.prefix}/state"
+
+    @property
+    def command(self) -> str:
+        return f"{self.prefix}/command"
+
+    @property
+    def touch(self) -> str:
+        return f"{self.prefix}/touch"
+
+    @property
+    def truth(self) -> str:
+        return f"{self.prefix}/truth"
+
+    @property
+    def info(self) -> str:
+        return f"{self.prefix}/info"
+
+    @property
+    def alive_robot(self) -> str:
+        return f"{self.prefix}/alive/robot"
+
+    @property
+    def alive_controller(self) -> str:
+        return f"{self.prefix}/alive/controller"
+
+
+# -- messages ----------------------------------------------------------------------------------------
+@dataclass
+class Header:
+    kind: int
+    n_joints: int
+    joint_hash: int
+    seq: int
+    stamp: float
+    send_ns: int
+    flags: int = 0
+    version: int = PROTOCOL_VERSION
+
+
+@dataclass
+class SafetyCounters:
+    """Cumulative since the robot process started."""
+
+    refused: int = 0  # commands not applied: malformed, non-finite, wrong length, version or joint hash
+    clamped: int = 0  # commands applied after clamping into joint limits
+    watchdog_holds: int = 0  # cycles held because no valid command arrived in time (realtime)
+
+
+@dataclass
+class StateMsg:
+    seq: int  # the robot's cycle
+    stamp: float  # s, robot clock
+    q: np.ndarray  # encoders, rad
+    counters: SafetyCounters = field(default_factory=SafetyCounters)
+    last_applied_seq: int = -1  # seq of the last command applied; -1 before the first
+    round_trip_ns: int = -1  # state k published → command k received, on the robot's clock; -1 unknown
+    holding: bool = False
+    lockstep: bool = False
+    send_ns: int = 0
+
+
+@dataclass
+class CommandMsg:
+    seq: int  # the state's seq this command answers
+    q: np.ndarray  # desired positions, rad
+    qdot: np.ndarray  # rad/s
+    tau: np.ndarray  # N·m
+    stamp: float = 0.0  # the answered state's robot time
+    send_ns: int = 0
+
+
+@dataclass
+class TouchMsg:
+    """An external force on a link, as :meth:`taskqp.sim.robot.SimRobot.apply_touch` takes it."""
+
+    link: str
+    point: np.ndarray  # m, 3
+    force: np.ndarray  # N, 3
+    duration: float  # s
+    ramp: float = 0.02  # s
+
+
+@dataclass
+class TruthMsg:
+    """Ground truth from the simulator, never available on a real robot (mirrors ``sim.robot.Truth``)."""
+
+    seq: int
+    stamp: float
+    q: np.ndarray  # true link-side angles, rad
+    motor_q: np.ndarray  # motor-side angles, rad
+    qdot: np.ndarray  # rad/s
+    tau: np.ndarray  # motor torques after saturation, N·m
+    external: dict[str, np.ndarray]  # link -> applied wrench (force N, torque N·m about the link COM), world
+    contacts: dict[str, np.ndarray]  # link -> summed contact force, N, world
+    send_ns: int = 0
+
+
+# -- header --------------------------------------------------------------------------------------------
+def _pack_header(kind: Kind, layout: JointLayout | None, seq: int, stamp: float, send_ns: int,
+                 flags: int = 0) -> bytes:
+    n, h = (layout.n, layout.hash) if layout is not None else (0, 0)
+    return HEADER.pack(MAGIC, PROTOCOL_VERSION, kind, flags, n, 0, h, seq, stamp, send_ns or time.monotonic_ns())
+
+
+def decode_header(data: bytes) -> Header:
+    """The header of any message; checks size, magic and protocol version only."""
+    if len(data) < HEADER.size:
+        raise ProtocolError(f"message of {len(data)} bytes is shorter than the {HEADER.size}-byte header")
+    magic, version, kind, flags, n, _, h, seq, stamp, send_ns = HEADER.unpack_from(data)
+    if magic != MAGIC:
+        raise ProtocolError(f"not a taskqp message (magic {magic!r}, expected {MAGIC!r})")
+    if version != PROTOCOL_VERSION:
+        raise ProtocolError(f"protocol version {version} received, {PROTOCOL_VERSION} expected", seq)
+    return Header(kind, n, h, seq, stamp, send_ns, flags, version)
+
+
+def _checked_header(data: bytes, kind: Kind, layout: JointLayout | None, body: int | None) -> Header:
+    """Header checks in the order a reader needs them; ``body=None`` leaves the length to the caller."""
+    header = decode_header(data)
+    if header.kind != kind:
+        name = Kind(header.kind).name.lower() if header.kind in Kind._value2member_map_ else "unknown"
+        raise ProtocolError(f"{kind.name.lower()} message expected, kind {header.kind} ({name}) received",
+                            header.seq)
+    if layout is not None:
+        if header.n_joints != layout.n:
+            raise ProtocolError(f"joint count mismatch: {header.n_joints} received, {layout.n} expected",
+                                header.seq)
+        if header.joint_hash != layout.hash:
+            raise ProtocolError(f"joint order hash mismatch: 0x{header.joint_hash:08x} received, "
+                                f"0x{layout.hash:08x} expected for {list(layout.names)}", header.seq)
+    if body is not None and len(data) != HEADER.size + body:
+        raise ProtocolError(f"{kind.name.lower()} message of {len(data)} bytes, {HEADER.size + body} expected"
+                            + (f" for {layout.n} joints" if layout is not None else ""), header.seq)
+    return header
+
+
+def _vector(value: np.ndarray, n: int, what: str) -> bytes:
+    array = np.asarray(value, dtype=_F8)
+    if array.shape != (n,):
+        raise ProtocolError(f"{what} has shape {array.shape}, ({n},) expected")
+    return array.tobytes()
+
+
+def _read(data: bytes, offset: int, count: int) -> np.ndarray:
+    return np.frombuffer(data, dtype=_F8, count=count, offset=offset).copy()
+
+
+# -- state -------------------------------------------------------------------------------------------
+def state_size(n_joints: int) -> int:
+    return HEADER.size + STATE_FIXED.size + 8 * n_joints
+
+
+def encode_state(layout: JointLayout, msg: StateMsg) -> bytes:
+    flags = (STATE_HOLDING if msg.holding else 0) | (STATE_LOCKSTEP if msg.lockstep else 0)
+    c = msg.counters
+    return b"".join((
+        _pack_header(Kind.STATE, layout, msg.seq, msg.stamp, msg.send_ns),
+        STATE_FIXED.pack(c.refused, c.clamped, c.watchdog_holds, flags, msg.last_applied_seq, msg.round_trip_ns),
+        _vector(msg.q, layout.n, "state q"),
+    ))
+
+
+def decode_state(layout: JointLayout, data: bytes) -> StateMsg:
+    h = _checked_header(data, Kind.STATE, layout, STATE_FIXED.size + 8 * layout.n)
+    refused, clamped, holds, flags, last, rtt = STATE_FIXED.unpack_from(data, HEADER.size)
+    q = _read(data, HEADER.size + STATE_FIXED.size, layout.n)
+    return StateMsg(h.seq, h.stamp, q, SafetyCounters(refused, clamped, holds), last, rtt,
+                    bool(flags & STATE_HOLDING), bool(flags & STATE_LOCKSTEP), h.send_ns)
+
+
+# -- command -----------------------------------------------------------------------------------------
+def command_size(n_joints: int) -> int:
+    return HEADER.size + 24 * n_joints
+
+
+def encode_command(layout: JointLayout, msg: CommandMsg) -> bytes:
+    return b"".join((
+        _pack_header(Kind.COMMAND, layout, msg.seq, msg.stamp, msg.send_ns),
+        _vector(msg.q, layout.n, "command q"),
+        _vector(msg.qdot, layout.n, "command qdot"),
+        _vector(msg.tau, layout.n, "command tau"),
+    ))
+
+
+def decode_command(layout: JointLayout, data: bytes) -> CommandMsg:
+    """A command as sent; whether its values are finite is the receiver's safety check."""
+    h = _checked_header(data, Kind.COMMAND, layout, 24 * layout.n)
+    n = layout.n
+    block = _read(data, HEADER.size, 3 * n)
+    return CommandMsg(h.seq, block[:n], block[n : 2 * n], block[2 * n :], h.stamp, h.send_ns)
+
+
+# -- touch -------------------------------------------------------------------------------------------
+def encode_touch(msg: TouchMsg, seq: int = 0) -> bytes:
+    name = msg.link.encode()
+    if not name or len(name) > 0xFFFF:
+        raise ProtocolError(f"touch link name of {len(name)} bytes (1..65535 allowed)")
+    point = np.asarray(msg.point, dtype=float).reshape(-1)
+    force = np.asarray(msg.force, dtype=float).reshape(-1)
+    if point.shape != (3,) or force.shape != (3,):
+        raise ProtocolError("touch point and force must have 3 components each")
+    fixed = TOUCH_FIXED.pack(*point, *force, msg.duration, msg.ramp, len(name))
+    return _pack_header(Kind.TOUCH, None, seq, 0.0, 0) + fixed + name
+
+
+def decode_touch(data: bytes) -> TouchMsg:
+    h = _checked_header(data, Kind.TOUCH, None, None)
+    if len(data) < HEADER.size + TOUCH_FIXED.size:
+        raise ProtocolError(f"touch message of {len(data)} bytes, at least {HEADER.size + TOUCH_FIXED.size} "
+                            "expected", h.seq)
+    *values, n_name = TOUCH_FIXED.unpack_from(data, HEADER.size)
+    _checked_header(data, Kind.TOUCH, None, TOUCH_FIXED.size + n_name)
+    try:
+        link = data[HEADER.size + TOUCH_FIXED.size :].decode()
+    except UnicodeDecodeError:
+        raise ProtocolError("touch link name is not UTF-8", h.seq) from None
+    duration, ramp = values[6], values[7]
+    if not all(math.isfinite(v) for v in values) or duration <= 0 or ramp < 0:
+        raise ProtocolError(f"touch on {link!r}: non-finite values or non-positive duration", h.seq)
+    return TouchMsg(link, np.array(values[0:3]), np.array(values[3:6]), duration, ramp)
+
+
+# -- truth -------------------------------------------------------------------------------------------
+def truth_size(n_joints: int, n_entries: int) -> int:
+    """Bytes of a truth message with ``n_entries`` links under force (the others are not sent)."""
+    return HEADER.size + TRUTH_FIXED.size + 32 * n_joints + TRUTH_ENTRY.size * n_entries
+
+
+def encode_truth(layout: JointLayout, links: JointLayout, msg: TruthMsg) -> bytes:
+    """``links`` is the robot's link list (``Info.links``); only links with a force are sent."""
+    names = sorted(set(msg.external) | set(msg.contacts), key=lambda name: links.names.index(name))
+    zero6, zero3 = np.zeros(6), np.zeros(3)
+    entries = [
+        TRUTH_ENTRY.pack(links.names.index(name), *msg.external.get(name, zero6), *msg.contacts.get(name, zero3))
+        for name in names
+    ]
+    return b"".join((
+        _pack_header(Kind.TRUTH, layout, msg.seq, msg.stamp, msg.send_ns),
+        TRUTH_FIXED.pack(len(entries), 0, links.hash),
+        _vector(msg.q, layout.n, "truth q"),
+        _vector(msg.motor_q, layout.n, "truth motor_q"),
+        _vector(msg.qdot, layout.n, "truth qdot"),
+        _vector(msg.tau, layout.n, "truth tau"),
+        *entries,
+    ))
+
+
+def decode_truth(layout: JointLayout, links: JointLayout, data: bytes) -> TruthMsg:
+    h = _checked_header(data, Kind.TRUTH, layout, None)
+    if len(data) < truth_size(layout.n, 0):
+        raise ProtocolError(f"truth message of {len(data)} bytes, at least {truth_size(layout.n, 0)} expected",
+                            h.seq)
+    n_entries, _, links_hash = TRUTH_FIXED.unpack_from(data, HEADER.size)
+    if links_hash != links.hash:
+        raise ProtocolError(f"truth link list mismatch: 0x{links_hash:08x} received, 0x{links.hash:08x} "
+                            f"expected for {list(links.names)}", h.seq)
+    _checked_header(data, Kind.TRUTH, layout, truth_size(layout.n, n_entries) - HEADER.size)
+    n = layout.n
+    vectors = _read(data, HEADER.size + TRUTH_FIXED.size, 4 * n)
+    external: dict[str, np.ndarray] = {}
+    contacts: dict[str, np.ndarray] = {}
+    offset = truth_size(layout.n, 0)
+    for _ in range(n_entries):
+        index, *values = TRUTH_ENTRY.unpack_from(data, offset)
+        offset += TRUTH_ENTRY.size
+        if index >= links.n:
+            raise ProtocolError(f"truth entry for link index {index}, the robot has {links.n} links", h.seq)
+        external[links.names[index]] = np.array(values[:6])
+        contacts[links.names[index]] = np.array(values[6:])
+    return TruthMsg(h.seq, h.stamp, vectors[:n], vectors[n : 2 * n], vectors[2 * n : 3 * n], vectors[3 * n :],
+                    external, contacts, h.send_ns)
+
+
+# -- info --------------------------------------------------------------------------------------------
+@dataclass
+class Info:
+    """The robot process's self-description, the reply to a query on ``taskqp/<robot>/info``."""
+
+    robot: str
+    joints: list[str]
+    control_dt: float
+    clock: str  # "lockstep" or "realtime"
+    links: list[str] = field(default_factory=list)  # what truth entries index; the links one can touch
+    physics_dt: float | None = None
+    watchdog_cycles: int | None = None
+    protocol: int = PROTOCOL_VERSION
+
+    def to_json(self) -> bytes:
+        data: dict[str, Any] = {
+            "protocol": self.protocol,
+            "robot": self.robot,
+            "joints": self.joints,
+            "joint_hash": names_hash(self.joints),
+            "control_dt": self.control_dt,
+            "physics_dt": self.physics_dt,
+            "clock": self.clock,
+            "watchdog_cycles": self.watchdog_cycles,
+            "links": self.links,
+        }
+        return json.dumps(data).encode()
+
+    @classmethod
+    def from_json(cls, payload: bytes) -> Info:
+        try:
+            data = json.loads(payload)
+            if not isinstance(data, dict):
+                raise ValueError("not a JSON object")
+            if data.get("protocol") != PROTOCOL_VERSION:
+                raise ProtocolError(f"protocol version {data.get('protocol')} received, {PROTOCOL_VERSION} "
+                                    "expected")
+            info = cls(robot=str(data["robot"]), joints=[str(j) for j in data["joints"]],
+                       control_dt=float(data["control_dt"]), clock=str(data["clock"]),
+                       links=[str(x) for x in data.get("links", [])], physics_dt=data.get("physics_dt"),
+                       watchdog_cycles=data.get("watchdog_cycles"), protocol=int(data["protocol"]))
+        except ProtocolError:
+            raise
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ProtocolError(f"malformed info reply: {exc}") from None
+        if data.get("joint_hash") != names_hash(info.joints):
+            raise ProtocolError("malformed info reply: joint_hash does not match its joint list")
+        return info
+
+    def check(self, layout: JointLayout, timestep: float | None = None) -> None:
+        """Refuse a robot whose joint order or control period differs from the controller's."""
+        if tuple(self.joints) != layout.names:
+            raise InterfaceError(f"joint order hash mismatch: robot has {self.joints}, controller expects "
+                                 f"{list(layout.names)}")
+        if timestep is not None and abs(self.control_dt - timestep) > 1e-9:
+            raise InterfaceError(f"control period mismatch: robot {self.robot!r} runs at {self.control_dt} s, "
+                                 f"the controller at {timestep} s")

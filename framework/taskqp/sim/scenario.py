@@ -1,0 +1,80 @@
+"""Scripted human touches (``etc/scenarios/*.yaml``): forces at points of links, on a timeline.
+
+A touch pushes with ``force`` (N, world frame) at ``point`` (m, in the link frame, so it moves with
+the link), starting at ``onset`` s after reset, for ``duration`` s, ramped linearly in over the first
+``ramp`` s and out over the last ``ramp`` s.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from taskqp.errors import ConfigError
+from taskqp.yamlio import read_yaml, validate
+
+Vec3 = tuple[float, float, float]
+
+
+class Touch(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    link: str
+    point: Vec3  # m, link frame
+    force: Vec3  # N, world frame
+    onset: float = Field(ge=0)  # s, after reset
+    duration: float = Field(gt=0)  # s
+    ramp: float = Field(default=0.02, ge=0)  # s, in and out
+
+    @model_validator(mode="after")
+    def _ramps_fit(self) -> Touch:
+        if 2 * self.ramp > self.duration:
+            raise ValueError("ramp in plus ramp out exceed the duration")
+        return self
+
+    @property
+    def end(self) -> float:
+        return self.onset + self.duration
+
+    def scale(self, t: float) -> float:
+        """Fraction of the full force applied at time ``t`` (s)."""
+        if t < self.onset or t >= self.end:
+            return 0.0
+        if self.ramp == 0:
+            return 1.0
+        return min(1.0, (t - self.onset) / self.ramp, (self.end - t) / self.ramp)
+
+    def wrench(self, model: mujoco.MjModel, data: mujoco.MjData, body: int, t: float) -> np.ndarray:
+        """(force, torque about the body's COM) in world, as ``xfrc_applied`` takes them, at time ``t``."""
+        force = self.scale(t) * np.asarray(self.force)
+        point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ np.asarray(self.point)
+        return np.concatenate([force, np.cross(point - data.xipos[body], force)])
+
+
+class Scenario(BaseModel):
+    """A timeline of touches; times are relative to :meth:`SimRobot.reset`."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    description: str = ""
+    touches: list[Touch] = []
+    source: Path | None = Field(default=None, exclude=True)  # set by load(), for error messages
+
+    def check_links(self, links: list[str]) -> None:
+        """Every touch must name a link of the robot."""
+        for i, touch in enumerate(self.touches):
+            if touch.link not in links:
+                raise ConfigError(
+                    f"unknown link {touch.link!r}",
+                    file=str(self.source) if self.source else None,
+                    loc=("touches", i, "link"),
+                )
+
+    @classmethod
+    def load(cls, path: str | Path) -> Scenario:
+        """Read and validate a scenario file (errors as :class:`~taskqp.errors.ConfigError`)."""
+        scenario = validate(cls, read_yaml(path), file=str(path))
+        return scenario.model_copy(update={"source": Path(path).resolve()})
