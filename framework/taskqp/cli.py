@@ -27,9 +27,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     steps = controller.run(args.duration, should_stop=lambda: stop["requested"])
     errors = ", ".join(f"{n}={t.error_norm():.4g}" for n, t in controller.tasks.items())
-    print(f"ran {steps} steps ({steps * controller.dt:.3f} s) on {controller.robot.module.name}; "
-          f"task errors: {errors or 'none'}; solver failures: {controller.solver_failures}"
-          + (f"; log: {controller.log.path}" if controller.log is not None else ""))
+    print(
+        f"ran {steps} steps ({steps * controller.dt:.3f} s) on {controller.robot.module.name}; "
+        f"task errors: {errors or 'none'}; solver failures: {controller.solver_failures}"
+        + (f"; log: {controller.log.path}" if controller.log is not None else "")
+    )
     return 0
 
 
@@ -76,8 +78,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=_cmd_run)
     sub.add_parser("robots", help="list registered robot modules").set_defaults(func=_cmd_robots)
     sub.add_parser("plugins", help="list registered tasks, constraints, plugins, interfaces").set_defaults(
-        func=_cmd_plugins)
-    sub.add_parser("schema", help="print the JSON Schema of the controller YAML").set_defaults(func=_cmd_schema)
+        func=_cmd_plugins
+    )
+    sub.add_parser("schema", help="print the JSON Schema of the controller YAML").set_defaults(
+        func=_cmd_schema
+    )
     try:
         from taskqp.sim.cli import add_commands
     except ImportError:  # the simulator's CLI is optional while it is being built

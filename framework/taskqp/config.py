@@ -52,14 +52,15 @@ def entry_class(kind: str, data: Any, *, file: str | None, loc: tuple[str | int,
     if "type" not in data:
         raise ConfigError("missing 'type'", file=file, loc=loc)
     try:
-        return registry(kind).load(str(data["type"]))  # type: ignore[no-any-return]
+        cls: type = registry(kind).load(str(data["type"]))
     except RegistryError as exc:
         raise ConfigError(str(exc), file=file, loc=(*loc, "type")) from None
+    return cls
 
 
 def validate_entry(kind: str, data: Any, *, file: str | None, loc: tuple[str | int, ...]) -> tuple[type, Any]:
     """(class, validated config) for one typed section."""
-    cls = entry_class(kind, data, file=file, loc=loc)
+    cls: Any = entry_class(kind, data, file=file, loc=loc)
     return cls, validate(cls.Config, data, file=file, prefix=loc)
 
 
@@ -79,8 +80,11 @@ def load_controller_config(path: str | Path) -> tuple[ControllerConfig, str]:
             _, cfg = validate_entry(section, entry, file=file, loc=(section, i))
             name = cfg.name or cfg.type
             if name in names:
-                raise ConfigError(f"duplicate name {name!r} (also {section}[{names[name]}]); give each a 'name'",
-                                  file=file, loc=(section, i, "name"))
+                raise ConfigError(
+                    f"duplicate name {name!r} (also {section}[{names[name]}]); give each a 'name'",
+                    file=file,
+                    loc=(section, i, "name"),
+                )
             names[name] = i
     validate_entry("interfaces", config.interface, file=file, loc=("interface",))
     return config, file
@@ -91,8 +95,10 @@ def _tagged_union(kind: str) -> Any:
     members = []
     for entry in registry(kind).entries():
         base = entry.load().Config
-        members.append(create_model(f"{base.__name__}_{entry.name}", __base__=base,
-                                    type=(Literal[entry.name], ...)))  # type: ignore[call-overload]
+        tag: Any = Literal[entry.name]
+        members.append(
+            create_model(f"{base.__name__}_{entry.name}", __base__=base, type=(tag, ...))
+        )
     if not members:
         return dict[str, Any]
     if len(members) == 1:
@@ -102,14 +108,10 @@ def _tagged_union(kind: str) -> Any:
 
 def controller_schema() -> dict[str, Any]:
     """JSON Schema of the controller YAML with every registered task, constraint, plugin, interface."""
-    model = create_model(
-        "TaskqpController",
-        __base__=ControllerConfig,
-        interface=(_tagged_union("interfaces"), {"type": "kinematic"}),
-        tasks=(list[_tagged_union("tasks")], []),  # type: ignore[misc]
-        constraints=(list[_tagged_union("constraints")], []),  # type: ignore[misc]
-        plugins=(list[_tagged_union("plugins")], []),  # type: ignore[misc]
-    )
+    fields: dict[str, Any] = {"interface": (_tagged_union("interfaces"), {"type": "kinematic"})}
+    for section in SECTIONS:
+        fields[section] = (list[_tagged_union(section)], [])  # type: ignore[misc]
+    model = create_model("TaskqpController", __base__=ControllerConfig, **fields)
     schema = model.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     return schema

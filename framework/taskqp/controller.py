@@ -32,11 +32,27 @@ from taskqp.robot.state import RobotState
 from taskqp.solver.qp import TaskQP
 from taskqp.tasks.base import Task
 
-STAGES = ("read", "before", "kinematics", "assemble", "solve", "integrate", "dynamics", "after", "write", "log")
+STAGES = (
+    "read",
+    "before",
+    "kinematics",
+    "assemble",
+    "solve",
+    "integrate",
+    "dynamics",
+    "after",
+    "write",
+    "log",
+)
 
 
-def _build(kind: str, data: dict[str, Any], file: str | None, loc: tuple[str | int, ...],
-           factory: Callable[[type, Any], Any]) -> Any:
+def _build(
+    kind: str,
+    data: dict[str, Any],
+    file: str | None,
+    loc: tuple[str | int, ...],
+    factory: Callable[[type, Any], Any],
+) -> Any:
     cls, cfg = validate_entry(kind, data, file=file, loc=loc)
     try:
         return factory(cls, cfg)
@@ -47,8 +63,14 @@ def _build(kind: str, data: dict[str, Any], file: str | None, loc: tuple[str | i
 class Controller:
     """Owns the robot state, the tasks, constraints, solver, plugins, interface and log."""
 
-    def __init__(self, config: ControllerConfig, *, file: str | None = None, robot: RobotModel | None = None,
-                 log_path: str | None = None) -> None:
+    def __init__(
+        self,
+        config: ControllerConfig,
+        *,
+        file: str | None = None,
+        robot: RobotModel | None = None,
+        log_path: str | None = None,
+    ) -> None:
         self.config = config
         self.file = file
         try:
@@ -78,7 +100,9 @@ class Controller:
             self.tasks[task.name] = task
         self.constraints: dict[str, Constraint] = {}
         for i, data in enumerate(config.constraints):
-            c = _build("constraints", data, file, ("constraints", i), lambda cls, cfg: cls(cfg, self.robot, self.dt))
+            c = _build(
+                "constraints", data, file, ("constraints", i), lambda cls, cfg: cls(cfg, self.robot, self.dt)
+            )
             self.constraints[c.name] = c
         try:
             self.qp = TaskQP(list(self.tasks.values()), list(self.constraints.values()), nv, config.solver)
@@ -89,8 +113,12 @@ class Controller:
             for i, data in enumerate(config.plugins)
         ]
         self.interface: RobotInterface = _build(
-            "interfaces", config.interface, file, ("interface",),
-            lambda cls, cfg: cls(cfg, self.robot.joint_names, self.dt, self.robot))
+            "interfaces",
+            config.interface,
+            file,
+            ("interface",),
+            lambda cls, cfg: cls(cfg, self.robot.joint_names, self.dt, self.robot),
+        )
         self._log_path = log_path if log_path is not None else config.log.path
         self.log: ParquetLog | None = None
         self._started = False
@@ -115,9 +143,16 @@ class Controller:
         for plugin in self.plugins:
             plugin.reset(self)
         if self._log_path:
-            self.log = ParquetLog(self._log_path, self._log_columns(), self.config.log.flush_every,
-                                  metadata={"joints": ",".join(self.robot.joint_names), "timestep": str(self.dt),
-                                            "robot": self.robot.module.name})
+            self.log = ParquetLog(
+                self._log_path,
+                self._log_columns(),
+                self.config.log.flush_every,
+                metadata={
+                    "joints": ",".join(self.robot.joint_names),
+                    "timestep": str(self.dt),
+                    "robot": self.robot.module.name,
+                },
+            )
         self._started = True
 
     def stop(self) -> None:
@@ -180,10 +215,13 @@ class Controller:
         for plugin in self.plugins:
             plugin.after(self)
         t8 = clock()
-        self.interface.write(Command(self.q_d.copy(), self.qdot_d.copy(), self.tau_d.copy(), self.sensors.seq))
+        self.interface.write(
+            Command(self.q_d.copy(), self.qdot_d.copy(), self.tau_d.copy(), self.sensors.seq)
+        )
         t9 = clock()
-        for name, a, b in zip(STAGES, (t0, t1, t2, t3, t4, t5, t6, t7, t8), (t1, t2, t3, t4, t5, t6, t7, t8, t9),
-                              strict=False):
+        for name, a, b in zip(
+            STAGES, (t0, t1, t2, t3, t4, t5, t6, t7, t8), (t1, t2, t3, t4, t5, t6, t7, t8, t9), strict=False
+        ):
             t[name] = (b - a) * 1e-3
         if self.log is not None:
             self._log_row()

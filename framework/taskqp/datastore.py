@@ -38,7 +38,9 @@ class DataStore:
         try:
             value = self._values[key]
         except KeyError:
-            raise TaskqpError(f"datastore key {key!r} does not exist (have: {sorted(self._values)})") from None
+            raise TaskqpError(
+                f"datastore key {key!r} does not exist (have: {sorted(self._values)})"
+            ) from None
         if not isinstance(value, kind):
             raise TaskqpError(f"datastore key {key!r} holds {type(value).__name__}, not {kind.__name__}")
         return value

@@ -16,8 +16,13 @@ import pyarrow.parquet as pq
 class ParquetLog:
     """Fixed columns, float64 values, one row per control iteration."""
 
-    def __init__(self, path: str | Path, columns: list[str], flush_every: int = 500,
-                 metadata: dict[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        columns: list[str],
+        flush_every: int = 500,
+        metadata: dict[str, str] | None = None,
+    ) -> None:
         if len(set(columns)) != len(columns):
             dup = sorted({c for c in columns if columns.count(c) > 1})
             raise ValueError(f"duplicate log columns: {dup}")
@@ -27,8 +32,10 @@ class ParquetLog:
         self.index = {name: i for i, name in enumerate(columns)}
         self._buffer = np.zeros((flush_every, len(columns)))
         self._rows = 0
-        schema = pa.schema([pa.field(c, pa.float64()) for c in columns],
-                           metadata={k.encode(): v.encode() for k, v in (metadata or {}).items()})
+        schema = pa.schema(
+            [pa.field(c, pa.float64()) for c in columns],
+            metadata={k.encode(): v.encode() for k, v in (metadata or {}).items()},
+        )
         self._schema = schema
         self._writer: pq.ParquetWriter | None = pq.ParquetWriter(str(self.path), schema)
         self.rows_written = 0
@@ -45,7 +52,9 @@ class ParquetLog:
         if self._rows == 0 or self._writer is None:
             return
         block = self._buffer[: self._rows]
-        table = pa.Table.from_arrays([pa.array(block[:, i]) for i in range(block.shape[1])], schema=self._schema)
+        table = pa.Table.from_arrays(
+            [pa.array(block[:, i]) for i in range(block.shape[1])], schema=self._schema
+        )
         self._writer.write_table(table)
         self.rows_written += self._rows
         self._rows = 0

@@ -41,9 +41,7 @@ def _first_error(exc: ValidationError) -> tuple[tuple[str | int, ...], str]:
     return loc, msg
 
 
-def validate(
-    model: type[M], data: Any, *, file: str | None = None, prefix: Sequence[str | int] = ()
-) -> M:
+def validate(model: type[M], data: Any, *, file: str | None = None, prefix: Sequence[str | int] = ()) -> M:
     """Validate ``data`` against ``model``; the first error is raised as a :class:`ConfigError`."""
     try:
         return model.model_validate(data)

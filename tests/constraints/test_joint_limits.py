@@ -21,11 +21,14 @@ def test_contract(robot_name: str, params: dict) -> None:
 def test_random_targets_never_exceed_limits(robot_name: str) -> None:
     """Targets drawn up to and beyond the limits, stiff posture task: q, q̇, q̈ stay within 1e-6."""
     model = robot(robot_name)
-    config = ControllerConfig.model_validate({
-        "robot": robot_name, "timestep": 0.01,
-        "tasks": [{"type": "posture", "stiffness": 400.0}],
-        "constraints": [{"type": "joint_limits"}],
-    })
+    config = ControllerConfig.model_validate(
+        {
+            "robot": robot_name,
+            "timestep": 0.01,
+            "tasks": [{"type": "posture", "stiffness": 400.0}],
+            "constraints": [{"type": "joint_limits"}],
+        }
+    )
     ctrl = Controller(config, robot=model)
     ctrl.start()
     rng = np.random.default_rng(7)

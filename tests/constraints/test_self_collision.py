@@ -66,23 +66,50 @@ def test_distance_rows_predict_the_distance_rate() -> None:
 
 TARGETS = {
     # arms swung across the body: hands into the torso and into each other
-    "hands_into_torso": {"LShoulderPitch": 0.3, "LShoulderRoll": 0.0087, "LElbowYaw": -1.5, "LElbowRoll": -1.56,
-                         "RShoulderPitch": 0.3, "RShoulderRoll": -0.0087, "RElbowYaw": 1.5, "RElbowRoll": 1.56},
-    "hands_together": {"LShoulderPitch": 0.0, "LShoulderRoll": 0.0087, "LElbowYaw": 0.0, "LElbowRoll": -1.4,
-                       "RShoulderPitch": 0.0, "RShoulderRoll": -0.0087, "RElbowYaw": 0.0, "RElbowRoll": 1.4},
-    "hands_down_to_pelvis": {"LShoulderPitch": 1.9, "LShoulderRoll": 0.0087, "LElbowYaw": -1.0, "LElbowRoll": -1.5,
-                             "RShoulderPitch": 1.9, "RShoulderRoll": -0.0087, "RElbowYaw": 1.0, "RElbowRoll": 1.5},
+    "hands_into_torso": {
+        "LShoulderPitch": 0.3,
+        "LShoulderRoll": 0.0087,
+        "LElbowYaw": -1.5,
+        "LElbowRoll": -1.56,
+        "RShoulderPitch": 0.3,
+        "RShoulderRoll": -0.0087,
+        "RElbowYaw": 1.5,
+        "RElbowRoll": 1.56,
+    },
+    "hands_together": {
+        "LShoulderPitch": 0.0,
+        "LShoulderRoll": 0.0087,
+        "LElbowYaw": 0.0,
+        "LElbowRoll": -1.4,
+        "RShoulderPitch": 0.0,
+        "RShoulderRoll": -0.0087,
+        "RElbowYaw": 0.0,
+        "RElbowRoll": 1.4,
+    },
+    "hands_down_to_pelvis": {
+        "LShoulderPitch": 1.9,
+        "LShoulderRoll": 0.0087,
+        "LElbowYaw": -1.0,
+        "LElbowRoll": -1.5,
+        "RShoulderPitch": 1.9,
+        "RShoulderRoll": -0.0087,
+        "RElbowYaw": 1.0,
+        "RElbowRoll": 1.5,
+    },
 }
 
 
 @pytest.mark.parametrize("target", sorted(TARGETS))
 def test_pepper_hands_stay_apart(target: str) -> None:
     model = robot("pepper")
-    config = ControllerConfig.model_validate({
-        "robot": "pepper", "timestep": 0.012,
-        "tasks": [{"type": "posture", "stiffness": 25.0, "target": TARGETS[target]}],
-        "constraints": [{"type": "joint_limits"}, {"type": "self_collision"}],
-    })
+    config = ControllerConfig.model_validate(
+        {
+            "robot": "pepper",
+            "timestep": 0.012,
+            "tasks": [{"type": "posture", "stiffness": 25.0, "target": TARGETS[target]}],
+            "constraints": [{"type": "joint_limits"}, {"type": "self_collision"}],
+        }
+    )
     ctrl = Controller(config, robot=model)
     ctrl.start()
     sc = ctrl.constraints["self_collision"]

@@ -54,46 +54,45 @@ class JointLimits(Constraint):
         self.a_max = lim.acceleration if config.acceleration else np.full(robot.nv, 1e3 * lim.acceleration)
         self.v_max = lim.velocity if config.velocity else np.full(robot.nv, np.inf)
         self.max_rows = robot.nv if config.torque else 0
-        self._xi_lower = np.zeros(robot.nv)  # automatic ξ per side, 0 while outside the zone
-        self._xi_upper = np.zeros(robot.nv)
+        # Both sides at once, row 0 toward the upper limit, row 1 toward the lower one.
+        self._xi = np.zeros((2, robot.nv))  # automatic ξ per side, 0 while outside the zone
+        self._limits = np.stack([lim.upper, -lim.lower])
         self.lower = np.zeros(robot.nv)
         self.upper = np.zeros(robot.nv)
 
     def reset(self, state: RobotState) -> None:
-        self._xi_lower[:] = 0.0
-        self._xi_upper[:] = 0.0
+        self._xi[:] = 0.0
 
-    def _damper(self, d: np.ndarray, approach: np.ndarray, xi_auto: np.ndarray) -> np.ndarray:
-        """Largest allowed approach speed (rad/s) toward one limit at distance d; inf outside the zone."""
+    def _damper(self, d: np.ndarray, approach: np.ndarray) -> np.ndarray:
+        """Largest allowed approach speed (rad/s) toward each limit at distance d; inf outside the zone."""
         inside = d < self.d_i
+        span = (d - self.d_s) / (self.d_i - self.d_s)
         if self.cfg.damping > 0:
             xi = np.full_like(d, self.cfg.damping)
         else:
-            entering = inside & (xi_auto == 0.0)
-            span = (d - self.d_s) / (self.d_i - self.d_s)
-            xi_auto[entering] = automatic_damping(approach[entering], span[entering], self.cfg.damping_offset)
-            xi_auto[~inside] = 0.0
-            xi = xi_auto
-        return np.where(inside, xi * (d - self.d_s) / (self.d_i - self.d_s), np.inf)
+            xi = self._xi
+            entering = inside & (xi == 0.0)
+            xi[entering] = automatic_damping(approach[entering], span[entering], self.cfg.damping_offset)
+            xi[~inside] = 0.0
+        return np.where(inside, xi * span, np.inf)
 
     def update(self, state: RobotState) -> ConstraintRows:
-        lim, dt, a = self.robot.limits, self.timestep, self.a_max
+        dt, a = self.timestep, self.a_max
         q, v = state.q, state.v
-        d_up = np.maximum(lim.upper - q, 0.0)
-        d_lo = np.maximum(q - lim.lower, 0.0)
-        # Fastest viable velocity after this step toward each limit (rad/s).
-        stop_up = -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * d_up)
-        stop_lo = -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * d_lo)
-        v_hi = np.minimum(self.v_max, stop_up)
-        v_lo = -np.minimum(self.v_max, stop_lo)
-        hard_lo = np.clip((v_lo - v) / dt, -a, a)
-        hard_hi = np.clip((v_hi - v) / dt, -a, a)
+        approach = np.stack([v, -v])  # rad/s toward each limit
+        d = np.maximum(self._limits - np.stack([q, -q]), 0.0)  # rad to each limit
+        # Fastest viable approach speed after this step: braking at a_max still stops in time.
+        hard = np.minimum(self.v_max, -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * d))
+        damped = np.minimum(self._damper(d, approach), hard)
+        # Bounds on the approach acceleration toward each limit, hard then damped.
+        hard_acc = np.clip((hard - approach) / dt, -a, a)
+        damped_acc = (damped - approach) / dt
+        hard_lo, hard_hi = -hard_acc[1], hard_acc[0]
         hard_hi = np.maximum(hard_hi, hard_lo)  # from a non-viable start, brake as hard as allowed
-        damp_hi = (np.minimum(self._damper(d_up, v, self._xi_upper), v_hi) - v) / dt
-        damp_lo = (-np.minimum(self._damper(d_lo, -v, self._xi_lower), -v_lo) - v) / dt
-        np.clip(damp_lo, hard_lo, hard_hi, out=self.lower)
-        np.clip(damp_hi, self.lower, hard_hi, out=self.upper)
+        np.clip(-damped_acc[1], hard_lo, hard_hi, out=self.lower)
+        np.clip(damped_acc[0], self.lower, hard_hi, out=self.upper)
         if not self.cfg.torque:
             return ConstraintRows(self.lower, self.upper)
         h = state.nonlinear_effects()
-        return ConstraintRows(self.lower, self.upper, state.mass_matrix(), -lim.effort - h, lim.effort - h)
+        effort = self.robot.limits.effort
+        return ConstraintRows(self.lower, self.upper, state.mass_matrix(), -effort - h, effort - h)

@@ -55,25 +55,38 @@ class RobotModel:
         controlled = names if module.joints == "all" else list(module.joints)
         for i, joint in enumerate(controlled):
             if joint not in names:
-                raise ConfigError(f"unknown joint {joint!r} (URDF {urdf.name} has: {names})", file=self._where,
-                                  loc=("joints", i))
+                raise ConfigError(
+                    f"unknown joint {joint!r} (URDF {urdf.name} has: {names})",
+                    file=self._where,
+                    loc=("joints", i),
+                )
             if full.joints[full.getJointId(joint)].nq != 1:
-                raise ConfigError(f"joint {joint!r} is not 1-DoF; only revolute and prismatic joints can be "
-                                  "controlled", file=self._where, loc=("joints", i))
+                raise ConfigError(
+                    f"joint {joint!r} is not 1-DoF; only revolute and prismatic joints can be controlled",
+                    file=self._where,
+                    loc=("joints", i),
+                )
         for joint in module.default_posture:
             if joint not in names:
-                raise ConfigError(f"unknown joint {joint!r}", file=self._where, loc=("default_posture", joint))
+                raise ConfigError(
+                    f"unknown joint {joint!r}", file=self._where, loc=("default_posture", joint)
+                )
         for joint in module.limits:
             if joint not in controlled:
-                raise ConfigError(f"not a controlled joint: {joint!r}", file=self._where, loc=("limits", joint))
+                raise ConfigError(
+                    f"not a controlled joint: {joint!r}", file=self._where, loc=("limits", joint)
+                )
 
         q_full = self._full_default_posture()
         locked = [full.getJointId(n) for n in names if n not in controlled]
         self.model: pin.Model = pin.buildReducedModel(full, locked, q_full) if locked else full
         self.joint_names: list[str] = [self.model.names[i] for i in range(1, self.model.njoints)]
         if self.model.nq != len(controlled) or self.model.nv != len(controlled):
-            raise ConfigError("controlled joints must be 1-DoF joints of a fixed-base robot", file=self._where,
-                              loc=("joints",))
+            raise ConfigError(
+                "controlled joints must be 1-DoF joints of a fixed-base robot",
+                file=self._where,
+                loc=("joints",),
+            )
         self.nv: int = self.model.nv
         self._urdf = urdf
         self.limits = self._limits()
@@ -86,14 +99,18 @@ class RobotModel:
         try:
             return self.joint_names.index(name)
         except ValueError:
-            raise ConfigError(f"unknown joint {name!r} (controlled joints: {self.joint_names})", file=file,
-                              loc=loc) from None
+            raise ConfigError(
+                f"unknown joint {name!r} (controlled joints: {self.joint_names})", file=file, loc=loc
+            ) from None
 
     def frame_id(self, name: str, *, file: str | None = None, loc: tuple[str | int, ...] = ()) -> int:
         if not self.model.existFrame(name):
             known = sorted({f.name for f in self.model.frames})
-            raise ConfigError(f"unknown frame {name!r} (robot {self.module.name} has: {known})",
-                              file=file or (self._where if loc and loc[0] == "frames" else None), loc=loc)
+            raise ConfigError(
+                f"unknown frame {name!r} (robot {self.module.name} has: {known})",
+                file=file or (self._where if loc and loc[0] == "frames" else None),
+                loc=loc,
+            )
         return int(self.model.getFrameId(name))
 
     # -- limits --------------------------------------------------------------------------------
@@ -113,15 +130,23 @@ class RobotModel:
         acceleration = np.full(self.nv, self.module.default_acceleration_limit)
         for name, override in self.module.limits.items():
             i = self.joint_names.index(name)
-            for key, array in (("lower", lower), ("upper", upper), ("velocity", velocity),
-                               ("acceleration", acceleration), ("effort", effort)):
+            for key, array in (
+                ("lower", lower),
+                ("upper", upper),
+                ("velocity", velocity),
+                ("acceleration", acceleration),
+                ("effort", effort),
+            ):
                 value = getattr(override, key)
                 if value is not None:
                     array[i] = value
         for i, name in enumerate(self.joint_names):
             if not lower[i] < upper[i]:
-                raise ConfigError(f"joint {name!r}: lower limit {lower[i]} is not below upper {upper[i]}",
-                                  file=self._where, loc=("limits", name))
+                raise ConfigError(
+                    f"joint {name!r}: lower limit {lower[i]} is not below upper {upper[i]}",
+                    file=self._where,
+                    loc=("limits", name),
+                )
         velocity[velocity <= 0] = np.inf  # URDFs write 0 for "not given"
         effort[effort <= 0] = np.inf
         return Limits(lower, upper, velocity, acceleration, effort)
@@ -143,10 +168,17 @@ class RobotModel:
 
         Built on first use (meshes take time to load) with the module's self-collision pairs.
         """
-        full_geom = pin.buildGeomFromUrdf(self._full, str(self._urdf), pin.GeometryType.COLLISION,
-                                          package_dirs=[str(p) for p in self.module.package_paths])
-        locked = [self._full.getJointId(n) for n in (self._full.names[i] for i in range(1, self._full.njoints))
-                  if n not in self.joint_names]
+        full_geom = pin.buildGeomFromUrdf(
+            self._full,
+            str(self._urdf),
+            pin.GeometryType.COLLISION,
+            package_dirs=[str(p) for p in self.module.package_paths],
+        )
+        locked = [
+            self._full.getJointId(n)
+            for n in (self._full.names[i] for i in range(1, self._full.njoints))
+            if n not in self.joint_names
+        ]
         if locked:
             _, geom = pin.buildReducedModel(self._full, full_geom, locked, self._full_default_posture())
         else:
@@ -176,9 +208,12 @@ class RobotModel:
                 for key in ("body1", "body2"):
                     link = getattr(pair, key)
                     if link not in by_link:
-                        raise ConfigError(f"link {link!r} has no collision geometry (links with geometry: "
-                                          f"{sorted(by_link)})", file=self._where,
-                                          loc=("self_collision", "pairs", i, key))
+                        raise ConfigError(
+                            f"link {link!r} has no collision geometry (links with geometry: "
+                            f"{sorted(by_link)})",
+                            file=self._where,
+                            loc=("self_collision", "pairs", i, key),
+                        )
                 pairs.append((pair.body1, pair.body2, pair.interaction_distance, pair.safety_distance))
         else:
             excluded = {frozenset(p) for p in spec.exclude}

@@ -55,8 +55,17 @@ class ProxsuiteBackend(Backend):
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.config.max_iterations
         qp.settings.verbose = False
-        qp.init(problem.H, problem.g, None, None, problem.C, problem.row_lower, problem.row_upper,
-                problem.lower, problem.upper)
+        qp.init(
+            problem.H,
+            problem.g,
+            None,
+            None,
+            problem.C,
+            problem.row_lower,
+            problem.row_upper,
+            problem.lower,
+            problem.upper,
+        )
         self._qp = qp
 
     def solve(self, problem: QPProblem) -> SolverResult:
@@ -65,8 +74,17 @@ class ProxsuiteBackend(Backend):
             self._create(problem)
         else:
             self._qp.settings.initial_guess = px.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self._qp.update(problem.H, problem.g, None, None, problem.C, problem.row_lower, problem.row_upper,
-                            problem.lower, problem.upper)
+            self._qp.update(
+                problem.H,
+                problem.g,
+                None,
+                None,
+                problem.C,
+                problem.row_lower,
+                problem.row_upper,
+                problem.lower,
+                problem.upper,
+            )
         self._qp.solve()
         info = self._qp.results.info
         status = info.status
@@ -82,8 +100,11 @@ class QpsolversBackend(Backend):
         import qpsolvers
 
         if config.backend not in qpsolvers.available_solvers:
-            raise ConfigError(f"unknown QP backend {config.backend!r} (available: proxsuite, "
-                              f"{', '.join(sorted(qpsolvers.available_solvers))})", loc=("solver", "backend"))
+            raise ConfigError(
+                f"unknown QP backend {config.backend!r} (available: proxsuite, "
+                f"{', '.join(sorted(qpsolvers.available_solvers))})",
+                loc=("solver", "backend"),
+            )
         self._solve_qp = qpsolvers.solve_qp
 
     def solve(self, problem: QPProblem) -> SolverResult:
@@ -93,8 +114,15 @@ class QpsolversBackend(Backend):
         h = np.concatenate([problem.row_upper[up], -problem.row_lower[lo]])
         has_rows = G.shape[0] > 0
         try:
-            x = self._solve_qp(problem.H, problem.g, G if has_rows else None, h if has_rows else None,
-                               lb=problem.lower, ub=problem.upper, solver=self.config.backend)
+            x = self._solve_qp(
+                problem.H,
+                problem.g,
+                G if has_rows else None,
+                h if has_rows else None,
+                lb=problem.lower,
+                ub=problem.upper,
+                solver=self.config.backend,
+            )
         except Exception as exc:  # backends raise their own types; report them uniformly
             return SolverResult(np.zeros(self.n), False, f"error: {exc}")
         if x is None or not np.all(np.isfinite(x)):

@@ -27,8 +27,15 @@ class QPProblem:
 
     @classmethod
     def allocate(cls, n: int, m: int) -> QPProblem:
-        return cls(np.zeros((n, n)), np.zeros(n), np.full(n, -INFINITY), np.full(n, INFINITY),
-                   np.zeros((m, n)), np.full(m, -INFINITY), np.full(m, INFINITY))
+        return cls(
+            np.zeros((n, n)),
+            np.zeros(n),
+            np.full(n, -INFINITY),
+            np.full(n, INFINITY),
+            np.zeros((m, n)),
+            np.full(m, -INFINITY),
+            np.full(m, INFINITY),
+        )
 
     @property
     def n(self) -> int:
@@ -47,8 +54,12 @@ class QPProblem:
         return max(worst, 0.0)
 
     def copy(self) -> QPProblem:
-        return QPProblem(*(a.copy() for a in (self.H, self.g, self.lower, self.upper, self.C,
-                                               self.row_lower, self.row_upper)))
+        return QPProblem(
+            *(
+                a.copy()
+                for a in (self.H, self.g, self.lower, self.upper, self.C, self.row_lower, self.row_upper)
+            )
+        )
 
 
 @dataclass

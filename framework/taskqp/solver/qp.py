@@ -17,8 +17,9 @@ from taskqp.tasks.base import Task
 class TaskQP:
     """min Σ ‖A_i q̈ − b_i‖² + λ‖q̈‖² under every constraint's bounds and rows."""
 
-    def __init__(self, tasks: Sequence[Task], constraints: Sequence[Constraint], nv: int,
-                 config: SolverConfig) -> None:
+    def __init__(
+        self, tasks: Sequence[Task], constraints: Sequence[Constraint], nv: int, config: SolverConfig
+    ) -> None:
         self.tasks = list(tasks)
         self.constraints = list(constraints)
         self.nv = nv
@@ -67,7 +68,9 @@ class TaskQP:
             block = p.C[rows]
             if used:
                 if used > c.max_rows:
-                    raise SolverError(f"constraint {c.name!r} gave {used} rows, more than max_rows={c.max_rows}")
+                    raise SolverError(
+                        f"constraint {c.name!r} gave {used} rows, more than max_rows={c.max_rows}"
+                    )
                 block[:used] = r.matrix
                 p.row_lower[rows.start : rows.start + used] = r.row_lower
                 p.row_upper[rows.start : rows.start + used] = r.row_upper
@@ -85,8 +88,10 @@ class TaskQP:
         """Solve what :meth:`build` filled in."""
         if np.any(problem.lower > problem.upper):
             bad = int(np.argmax(problem.lower - problem.upper))
-            raise SolverError(f"empty bounds on joint {bad}: {problem.lower[bad]:.6g} > {problem.upper[bad]:.6g}",
-                              problem.copy())
+            raise SolverError(
+                f"empty bounds on joint {bad}: {problem.lower[bad]:.6g} > {problem.upper[bad]:.6g}",
+                problem.copy(),
+            )
         result = self.backend.solve(problem)
         self.last = result
         if not result.ok:

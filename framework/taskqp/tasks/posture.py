@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from pydantic import Field
 
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
@@ -10,7 +11,7 @@ from taskqp.tasks.base import Task, TaskConfig
 
 
 class PostureConfig(TaskConfig):
-    target: dict[str, float] = {}  # rad; joints not named hold their value at start
+    target: dict[str, float] = Field(default_factory=dict)  # rad; joints not named hold their value at start
 
 
 class PostureTask(Task):

@@ -31,15 +31,20 @@ def _robot(robot: str | RobotModel) -> RobotModel:
     return robot if isinstance(robot, RobotModel) else load_robot(robot)
 
 
-def _random_state(robot: RobotModel, rng: np.random.Generator, spread: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def _random_state(
+    robot: RobotModel, rng: np.random.Generator, spread: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Uniform within the limits (spread 1), or within ± spread × range around the default posture,
     with velocities up to spread × the limit (at most 2 rad/s)."""
     if spread >= 1.0:
         q = robot.random_configuration(rng, margin=0.05)
     else:
         span = robot.limits.upper - robot.limits.lower
-        q = np.clip(robot.default_q + rng.uniform(-spread, spread, robot.nv) * span, robot.limits.lower,
-                    robot.limits.upper)
+        q = np.clip(
+            robot.default_q + rng.uniform(-spread, spread, robot.nv) * span,
+            robot.limits.lower,
+            robot.limits.upper,
+        )
     v = rng.uniform(-1.0, 1.0, robot.nv) * np.minimum(robot.limits.velocity, 2.0) * min(spread, 1.0)
     return q, v
 
@@ -48,12 +53,20 @@ def _build(kind: str, kind_or_class: str | type, params: dict[str, Any]) -> tupl
     """(class, validated config) from a registered type name, or directly from a class."""
     if isinstance(kind_or_class, str):
         return validate_entry(kind, {"type": kind_or_class, **params}, file=None, loc=(kind,))
-    cls = kind_or_class
+    cls: Any = kind_or_class
     return cls, cls.Config.model_validate({"type": params.pop("type", cls.__name__), **params})
 
 
-def check_task(type_name: str | type[Task], params: dict[str, Any], robot: str | RobotModel, *, samples: int = 5,
-               seed: int = 0, step: float = 1e-6, tolerance: float = 1e-5) -> None:
+def check_task(
+    type_name: str | type[Task],
+    params: dict[str, Any],
+    robot: str | RobotModel,
+    *,
+    samples: int = 5,
+    seed: int = 0,
+    step: float = 1e-6,
+    tolerance: float = 1e-5,
+) -> None:
     """Dimensions, J and J̇q̇ against finite differences, and the rows' formula, at random states.
 
     J is checked as the derivative of the error at q where the target is the current value (e = 0,
@@ -72,18 +85,23 @@ def check_task(type_name: str | type[Task], params: dict[str, Any], robot: str |
         task.reset(state)
         task.update(state)
         dim = task.dim
-        for name, shape in (("error", (dim,)), ("jacobian", (dim, nv)), ("jdot_qdot", (dim,)), ("A", (dim, nv)),
-                            ("b", (dim,))):
+        for name, shape in (
+            ("error", (dim,)),
+            ("jacobian", (dim, nv)),
+            ("jdot_qdot", (dim,)),
+            ("A", (dim, nv)),
+            ("b", (dim,)),
+        ):
             value = getattr(task, name)
             assert value.shape == shape, f"{type_name}: {name} has shape {value.shape}, expected {shape}"
             assert np.all(np.isfinite(value)), f"{type_name}: {name} is not finite"
         assert np.allclose(task.error, 0.0, atol=1e-9), f"{type_name}: reset() did not make the error zero"
         J, drift = task.jacobian.copy(), task.jdot_qdot.copy()
 
-        def at(qq: np.ndarray, what: str, t: Task = task) -> np.ndarray:
-            state.update(qq, v)
+        def at(qq: np.ndarray, what: str, t: Task = task, vv: np.ndarray = v) -> np.ndarray:
+            state.update(qq, vv)
             t.compute(state)
-            return np.array(getattr(t, what) if what != "Jv" else t.jacobian @ v)
+            return np.array(getattr(t, what) if what != "Jv" else t.jacobian @ vv)
 
         direction = rng.normal(size=nv)
         fd_j = (at(q + step * direction, "error") - at(q - step * direction, "error")) / (2 * step)
@@ -98,20 +116,33 @@ def check_task(type_name: str | type[Task], params: dict[str, Any], robot: str |
         if cfg.damping is None:
             assert math.isclose(task.damping, 2 * math.sqrt(task.stiffness)), f"{type_name}: default damping"
         scale = math.sqrt(task.weight) * task.dim_weight
-        expected_b = scale * (-task.stiffness * task.error - task.damping * (task.jacobian @ v - task.ref_velocity)
-                              + task.ref_acceleration - task.jdot_qdot)
+        expected_b = scale * (
+            -task.stiffness * task.error
+            - task.damping * (task.jacobian @ v - task.ref_velocity)
+            + task.ref_acceleration
+            - task.jdot_qdot
+        )
         assert np.allclose(task.A, scale[:, None] * task.jacobian), f"{type_name}: A ≠ √w W J"
         assert np.allclose(task.b, expected_b), f"{type_name}: b ≠ √w W (a* − J̇q̇)"
 
 
-def check_constraint(type_name: str | type[Constraint], params: dict[str, Any], robot: str | RobotModel, *, timestep: float = 0.01,
-                     samples: int = 20, seed: int = 0) -> None:
+def check_constraint(
+    type_name: str | type[Constraint],
+    params: dict[str, Any],
+    robot: str | RobotModel,
+    *,
+    timestep: float = 0.01,
+    samples: int = 20,
+    seed: int = 0,
+) -> None:
     """Rows well formed; a QP with only this constraint finds a point satisfying them; past a bound
     or a row, the violation is detected. States are drawn near the default posture (± 10 % of each
     joint's range), where a constraint on its own must be satisfiable."""
     model = _robot(robot)
     cls, cfg = _build("constraints", type_name, params)
-    assert issubclass(cls, Constraint), f"{cls.__name__} does not derive from taskqp.constraints.base.Constraint"
+    assert issubclass(cls, Constraint), (
+        f"{cls.__name__} does not derive from taskqp.constraints.base.Constraint"
+    )
     constraint = cls(cfg, model, timestep)
     rng = np.random.default_rng(seed)
     state = RobotState(model)
@@ -122,16 +153,22 @@ def check_constraint(type_name: str | type[Constraint], params: dict[str, Any], 
         constraint.reset(state)
         problem = qp.build(state)
         rows = qp.constraint_rows[0]
-        assert rows.rows <= constraint.max_rows, f"{type_name}: {rows.rows} rows > max_rows {constraint.max_rows}"
+        assert rows.rows <= constraint.max_rows, (
+            f"{type_name}: {rows.rows} rows > max_rows {constraint.max_rows}"
+        )
         for name in ("lower", "upper", "row_lower", "row_upper", "matrix"):
             value = getattr(rows, name)
             if value is not None:
                 assert not np.any(np.isnan(value)), f"{type_name}: {name} has NaN"
         if rows.rows:
-            assert rows.matrix is not None and rows.matrix.shape == (rows.rows, model.nv), f"{type_name}: shape"
+            assert rows.matrix is not None and rows.matrix.shape == (rows.rows, model.nv), (
+                f"{type_name}: shape"
+            )
         assert np.all(problem.lower <= problem.upper), f"{type_name}: empty bounds"
         x = qp.solve_built(problem)
-        assert problem.violation(x) < 1e-6, f"{type_name}: feasible solution violates rows by {problem.violation(x)}"
+        assert problem.violation(x) < 1e-6, (
+            f"{type_name}: feasible solution violates rows by {problem.violation(x)}"
+        )
         if rows.upper is not None and np.any(rows.upper < 1e19):
             i = int(np.argmin(rows.upper))
             past = x.copy()
@@ -143,10 +180,14 @@ def check_constraint(type_name: str | type[Constraint], params: dict[str, Any], 
             if rows.row_lower[k] > -1e19 and np.any(rows.matrix[k]):
                 direction = rows.matrix[k] / np.dot(rows.matrix[k], rows.matrix[k])
                 past = x + (rows.row_lower[k] - rows.matrix[k] @ x - 1.0) * direction
-                assert problem.violation(past) >= 1.0 - 1e-6, f"{type_name}: a point past a row is not detected"
+                assert problem.violation(past) >= 1.0 - 1e-6, (
+                    f"{type_name}: a point past a row is not detected"
+                )
 
 
-def check_plugin(type_name: str, params: dict[str, Any], controller: dict[str, Any], *, steps: int = 50) -> None:
+def check_plugin(
+    type_name: str, params: dict[str, Any], controller: dict[str, Any], *, steps: int = 50
+) -> None:
     """Configure from YAML (and from its own dump, round trip), run, reset twice, same result twice;
     its type appears in the exported JSON Schema."""
     from taskqp.config import ControllerConfig
@@ -169,7 +210,9 @@ def check_plugin(type_name: str, params: dict[str, Any], controller: dict[str, A
             ctrl.step()
             trajectory.append(ctrl.q_d.copy())
         values = plugin.log_values()
-        assert all(isinstance(v, float | int) for v in values.values()), f"{type_name}: log_values not scalars"
+        assert all(isinstance(v, float | int) for v in values.values()), (
+            f"{type_name}: log_values not scalars"
+        )
         ctrl.stop()
         runs.append(np.array(trajectory))
     assert np.array_equal(runs[0], runs[1]), f"{type_name}: two runs from the same config differ"
@@ -180,16 +223,18 @@ def check_plugin(type_name: str, params: dict[str, Any], controller: dict[str, A
 def check_robot_module(name_or_path: str) -> None:
     """Loads; limits ordered and finite where positions are; default posture inside the limits;
     frames exist; no self-collision pair closer than its safety distance at the default posture."""
-    from taskqp.constraints.self_collision import SelfCollisionConfig
-
     import pinocchio as pin
+
+    from taskqp.constraints.self_collision import SelfCollisionConfig
 
     robot = load_robot(name_or_path)
     lim = robot.limits
     assert robot.nv == len(robot.joint_names) > 0
     assert np.all(lim.lower < lim.upper), "lower limits must be below upper limits"
     assert np.all(lim.acceleration > 0) and np.all(lim.velocity > 0) and np.all(lim.effort > 0)
-    assert np.all((robot.default_q >= lim.lower) & (robot.default_q <= lim.upper)), "default posture outside limits"
+    assert np.all((robot.default_q >= lim.lower) & (robot.default_q <= lim.upper)), (
+        "default posture outside limits"
+    )
     for frame in robot.module.frames:
         robot.frame_id(frame)
     state = RobotState(robot)
@@ -199,4 +244,6 @@ def check_robot_module(name_or_path: str) -> None:
     for pair in robot.collision_pairs:
         d = gdata.distanceResults[pair.geometry_pair_index].min_distance
         safety = pair.safety_distance if pair.safety_distance is not None else default_safety
-        assert d > safety, f"{pair.body1}–{pair.body2} at {d:.4f} m at the default posture (safety {safety} m)"
+        assert d > safety, (
+            f"{pair.body1}–{pair.body2} at {d:.4f} m at the default posture (safety {safety} m)"
+        )

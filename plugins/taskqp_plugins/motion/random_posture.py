@@ -31,7 +31,9 @@ class RandomPosture(Plugin):
         self.task = posture_task(controller, config.task)
         robot = controller.robot
         names = config.joints if config.joints is not None else robot.joint_names
-        self.indices = np.array([robot.joint_index(j, loc=("joints", i)) for i, j in enumerate(names)], dtype=int)
+        self.indices = np.array(
+            [robot.joint_index(j, loc=("joints", i)) for i, j in enumerate(names)], dtype=int
+        )
         span = robot.limits.upper - robot.limits.lower
         self._low = (robot.limits.lower + config.margin * span)[self.indices]
         self._high = (robot.limits.upper - config.margin * span)[self.indices]

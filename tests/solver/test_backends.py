@@ -1,0 +1,81 @@
+"""Backends agree; a failed solve raises SolverError with the problem; the controller holds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from taskqp.config import ControllerConfig
+from taskqp.constraints.base import Constraint, ConstraintConfig, ConstraintRows
+from taskqp.controller import Controller
+from taskqp.errors import SolverError
+from taskqp.robot.state import RobotState
+from taskqp.solver.backends import SolverConfig
+from taskqp.solver.qp import TaskQP
+from tests.conftest import robot
+
+
+def pepper_controller(backend: str) -> Controller:
+    config = ControllerConfig.model_validate(
+        {
+            "robot": "pepper",
+            "solver": {"backend": backend},
+            "tasks": [
+                {"type": "posture", "stiffness": 20.0, "target": {"LShoulderPitch": -0.5, "RElbowRoll": 1.2}},
+                {"type": "position", "frame": "r_wrist", "position": [0.25, -0.2, 0.85], "weight": 10.0},
+            ],
+            "constraints": [{"type": "joint_limits"}, {"type": "self_collision"}],
+        }
+    )
+    return Controller(config, robot=robot("pepper"))
+
+
+@pytest.mark.parametrize("backend", ["daqp", "quadprog"])
+def test_backends_give_the_same_motion(backend: str) -> None:
+    reference, other = pepper_controller("proxsuite"), pepper_controller(backend)
+    reference.start()
+    other.start()
+    for _ in range(100):
+        reference.step()
+        other.step()
+        assert np.allclose(reference.qddot_d, other.qddot_d, atol=1e-5, rtol=1e-5)
+    assert reference.solver_failures == other.solver_failures == 0
+
+
+class Impossible(Constraint):
+    """q̈₀ ≥ 1 and q̈₀ ≤ −1 as two rows: infeasible."""
+
+    max_rows = 2
+
+    def update(self, state: RobotState) -> ConstraintRows:
+        row = np.zeros((2, self.robot.nv))
+        row[:, 0] = 1.0
+        return ConstraintRows(matrix=row, row_lower=np.array([1.0, -1e20]), row_upper=np.array([1e20, -1.0]))
+
+
+@pytest.mark.parametrize("backend", ["proxsuite", "daqp"])
+def test_infeasible_problem_raises_with_problem(backend: str) -> None:
+    model = robot("panda")
+    qp = TaskQP(
+        [],
+        [Impossible(ConstraintConfig(type="impossible"), model, 0.01)],
+        model.nv,
+        SolverConfig(backend=backend),
+    )
+    with pytest.raises(SolverError) as err:
+        qp.solve(RobotState(model))
+    assert err.value.problem is not None and err.value.problem.m == 2
+
+
+def test_controller_holds_on_failure() -> None:
+    ctrl = pepper_controller("proxsuite")
+    ctrl.start()
+    for _ in range(10):
+        ctrl.step()
+    held = ctrl.q_d.copy()
+    ctrl.qp.constraints.append(Impossible(ConstraintConfig(type="impossible"), ctrl.robot, ctrl.dt))
+    ctrl.qp = TaskQP(ctrl.qp.tasks, ctrl.qp.constraints, ctrl.robot.nv, ctrl.config.solver)
+    for _ in range(3):
+        ctrl.step()
+    assert ctrl.solver_failed and ctrl.solver_failures == 3 and ctrl.last_error is not None
+    assert np.array_equal(ctrl.q_d, held) and not np.any(ctrl.qdot_d)
