@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from types import FrameType
 
 from taskqp.errors import TaskqpError
+from taskqp.sim.cli import add_commands as add_sim_commands
 
 EXIT_USAGE = 2
 
@@ -61,6 +62,16 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_config(args: argparse.Namespace) -> int:
+    import yaml
+
+    from taskqp.config import load_controller_config, resolved_config
+
+    config, file = load_controller_config(args.config)
+    print(yaml.safe_dump(resolved_config(config, file), sort_keys=False), end="")
+    return 0
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     from taskqp.config import controller_schema
 
@@ -83,12 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("schema", help="print the JSON Schema of the controller YAML").set_defaults(
         func=_cmd_schema
     )
-    try:
-        from taskqp.sim.cli import add_commands
-    except ImportError:  # the simulator's CLI is optional while it is being built
-        pass
-    else:
-        add_commands(sub)
+    config = sub.add_parser("config", help="print a controller YAML with every default filled in")
+    config.add_argument("config")
+    config.set_defaults(func=_cmd_config)
+    add_sim_commands(sub)
     return parser
 
 

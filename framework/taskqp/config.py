@@ -22,7 +22,7 @@ class LogConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     path: str | None = None  # Parquet file; relative paths are relative to the working directory
-    flush_every: int = Field(500, gt=0)  # iterations per Parquet row group: a crash loses at most these
+    flush_every: int = Field(500, gt=0)  # iterations per Parquet row group
 
 
 class ControllerConfig(BaseModel):
@@ -74,20 +74,25 @@ def load_controller_config(path: str | Path) -> tuple[ControllerConfig, str]:
     robot = config.robot
     if robot.endswith((".yaml", ".yml")) and not Path(robot).is_absolute():
         config = config.model_copy(update={"robot": str(Path(path).parent / robot)})
-    for section in SECTIONS:
-        names: dict[str, int] = {}
+    for section in SECTIONS:  # every typed section, before anything heavy is loaded
         for i, entry in enumerate(getattr(config, section)):
-            _, cfg = validate_entry(section, entry, file=file, loc=(section, i))
-            name = cfg.name or cfg.type
-            if name in names:
-                raise ConfigError(
-                    f"duplicate name {name!r} (also {section}[{names[name]}]); give each a 'name'",
-                    file=file,
-                    loc=(section, i, "name"),
-                )
-            names[name] = i
+            validate_entry(section, entry, file=file, loc=(section, i))
     validate_entry("interfaces", config.interface, file=file, loc=("interface",))
     return config, file
+
+
+def resolved_config(config: ControllerConfig, file: str | None = None) -> dict[str, Any]:
+    """The whole configuration with every default filled in: what the controller will actually use."""
+    out = config.model_dump(mode="json")
+    for section in SECTIONS:
+        out[section] = [
+            validate_entry(section, entry, file=file, loc=(section, i))[1].model_dump(mode="json")
+            for i, entry in enumerate(getattr(config, section))
+        ]
+    out["interface"] = validate_entry("interfaces", config.interface, file=file, loc=("interface",))[
+        1
+    ].model_dump(mode="json")
+    return out
 
 
 def _tagged_union(kind: str) -> Any:
@@ -96,9 +101,7 @@ def _tagged_union(kind: str) -> Any:
     for entry in registry(kind).entries():
         base = entry.load().Config
         tag: Any = Literal[entry.name]
-        members.append(
-            create_model(f"{base.__name__}_{entry.name}", __base__=base, type=(tag, ...))
-        )
+        members.append(create_model(f"{base.__name__}_{entry.name}", __base__=base, type=(tag, ...)))
     if not members:
         return dict[str, Any]
     if len(members) == 1:

@@ -60,6 +60,14 @@ def _build(
         raise exc.located(file=file, prefix=loc) from None
 
 
+def _add_unique(named: dict[str, Any], item: Any, file: str | None, loc: tuple[str | int, ...]) -> None:
+    if item.name in named:
+        raise ConfigError(
+            f"duplicate name {item.name!r}; give each a distinct 'name'", file=file, loc=(*loc, "name")
+        )
+    named[item.name] = item
+
+
 class Controller:
     """Owns the robot state, the tasks, constraints, solver, plugins, interface and log."""
 
@@ -80,6 +88,7 @@ class Controller:
         self.dt = config.timestep
         nv = self.robot.nv
         self.state = RobotState(self.robot)
+        self._dynamics_data = self.robot.model.createData()  # RNEA must not move the state's frames
         self.q_d = self.robot.default_q.copy()
         self.qdot_d = np.zeros(nv)
         self.qddot_d = np.zeros(nv)
@@ -97,21 +106,22 @@ class Controller:
         self.tasks: dict[str, Task] = {}
         for i, data in enumerate(config.tasks):
             task = _build("tasks", data, file, ("tasks", i), lambda cls, cfg: cls(cfg, self.robot))
-            self.tasks[task.name] = task
+            _add_unique(self.tasks, task, file, ("tasks", i))
         self.constraints: dict[str, Constraint] = {}
         for i, data in enumerate(config.constraints):
             c = _build(
                 "constraints", data, file, ("constraints", i), lambda cls, cfg: cls(cfg, self.robot, self.dt)
             )
-            self.constraints[c.name] = c
+            _add_unique(self.constraints, c, file, ("constraints", i))
         try:
             self.qp = TaskQP(list(self.tasks.values()), list(self.constraints.values()), nv, config.solver)
         except ConfigError as exc:
             raise exc.located(file=file) from None
-        self.plugins: list[Plugin] = [
-            _build("plugins", data, file, ("plugins", i), lambda cls, cfg: cls(cfg, self))
-            for i, data in enumerate(config.plugins)
-        ]
+        plugins: dict[str, Plugin] = {}
+        for i, data in enumerate(config.plugins):
+            plugin = _build("plugins", data, file, ("plugins", i), lambda cls, cfg: cls(cfg, self))
+            _add_unique(plugins, plugin, file, ("plugins", i))
+        self.plugins: list[Plugin] = list(plugins.values())  # run in YAML order
         self.interface: RobotInterface = _build(
             "interfaces",
             config.interface,
@@ -210,7 +220,7 @@ class Controller:
         self.qdot_d += self.qddot_d * self.dt
         self.q_d += self.qdot_d * self.dt
         t6 = clock()
-        self.tau_d[:] = pin.rnea(self.robot.model, self.state.data, self.q_d, self.qdot_d, self.qddot_d)
+        self.tau_d[:] = pin.rnea(self.robot.model, self._dynamics_data, self.q_d, self.qdot_d, self.qddot_d)
         t7 = clock()
         for plugin in self.plugins:
             plugin.after(self)

@@ -1,7 +1,9 @@
 """Per-iteration Parquet log. Column names are documented in docs/log.md.
 
 Rows are buffered in a preallocated float64 block and written as one Parquet row group every
-``flush_every`` iterations, so the hot path only copies numbers and a crash loses one block at most.
+``flush_every`` iterations, so the hot path only copies numbers. The file is complete once closed:
+the controller closes it on every exit it sees (end, exception, Ctrl+C, SIGTERM); a hard kill
+(SIGKILL, power loss) leaves no Parquet footer and the file cannot be read.
 """
 
 from __future__ import annotations

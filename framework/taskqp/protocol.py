@@ -32,7 +32,9 @@ MAGIC = b"TKQP"
 
 # magic, version, kind, flags, joint count, reserved, joint hash, seq, stamp (s), send time (ns)
 HEADER = struct.Struct("<4sHBBHHIQdq")
-STATE_FIXED = struct.Struct("<IIIIqq")  # refused, clamped, watchdog holds, flags, last applied seq, round trip
+STATE_FIXED = struct.Struct(
+    "<IIIIqq"
+)  # refused, clamped, watchdog holds, flags, last applied seq, round trip
 TOUCH_FIXED = struct.Struct("<3d3dddH")  # point, force, duration, ramp, link name length
 TRUTH_FIXED = struct.Struct("<HHI")  # entry count, reserved, hash of the robot's link list
 TRUTH_ENTRY = struct.Struct("<H6x6d3d")  # link index, padding, external wrench, contact force
@@ -86,7 +88,9 @@ class Keys:
 
     def __post_init__(self) -> None:
         if not _KEY_SAFE.match(self.robot):
-            raise ConfigError(f"robot name {self.robot!r} cannot be a key expression chunk (use [A-Za-z0-9_.-])")
+            raise ConfigError(
+                f"robot name {self.robot!r} cannot be a key expression chunk (use [A-Za-z0-9_.-])"
+            )
 
     @property
     def prefix(self) -> str:
@@ -193,10 +197,13 @@ class TruthMsg:
 
 
 # -- header --------------------------------------------------------------------------------------------
-def _pack_header(kind: Kind, layout: JointLayout | None, seq: int, stamp: float, send_ns: int,
-                 flags: int = 0) -> bytes:
+def _pack_header(
+    kind: Kind, layout: JointLayout | None, seq: int, stamp: float, send_ns: int, flags: int = 0
+) -> bytes:
     n, h = (layout.n, layout.hash) if layout is not None else (0, 0)
-    return HEADER.pack(MAGIC, PROTOCOL_VERSION, kind, flags, n, 0, h, seq, stamp, send_ns or time.monotonic_ns())
+    return HEADER.pack(
+        MAGIC, PROTOCOL_VERSION, kind, flags, n, 0, h, seq, stamp, send_ns or time.monotonic_ns()
+    )
 
 
 def decode_header(data: bytes) -> Header:
@@ -216,18 +223,26 @@ def _checked_header(data: bytes, kind: Kind, layout: JointLayout | None, body: i
     header = decode_header(data)
     if header.kind != kind:
         name = Kind(header.kind).name.lower() if header.kind in Kind._value2member_map_ else "unknown"
-        raise ProtocolError(f"{kind.name.lower()} message expected, kind {header.kind} ({name}) received",
-                            header.seq)
+        raise ProtocolError(
+            f"{kind.name.lower()} message expected, kind {header.kind} ({name}) received", header.seq
+        )
     if layout is not None:
         if header.n_joints != layout.n:
-            raise ProtocolError(f"joint count mismatch: {header.n_joints} received, {layout.n} expected",
-                                header.seq)
+            raise ProtocolError(
+                f"joint count mismatch: {header.n_joints} received, {layout.n} expected", header.seq
+            )
         if header.joint_hash != layout.hash:
-            raise ProtocolError(f"joint order hash mismatch: 0x{header.joint_hash:08x} received, "
-                                f"0x{layout.hash:08x} expected for {list(layout.names)}", header.seq)
+            raise ProtocolError(
+                f"joint order hash mismatch: 0x{header.joint_hash:08x} received, "
+                f"0x{layout.hash:08x} expected for {list(layout.names)}",
+                header.seq,
+            )
     if body is not None and len(data) != HEADER.size + body:
-        raise ProtocolError(f"{kind.name.lower()} message of {len(data)} bytes, {HEADER.size + body} expected"
-                            + (f" for {layout.n} joints" if layout is not None else ""), header.seq)
+        raise ProtocolError(
+            f"{kind.name.lower()} message of {len(data)} bytes, {HEADER.size + body} expected"
+            + (f" for {layout.n} joints" if layout is not None else ""),
+            header.seq,
+        )
     return header
 
 
@@ -250,19 +265,32 @@ def state_size(n_joints: int) -> int:
 def encode_state(layout: JointLayout, msg: StateMsg) -> bytes:
     flags = (STATE_HOLDING if msg.holding else 0) | (STATE_LOCKSTEP if msg.lockstep else 0)
     c = msg.counters
-    return b"".join((
-        _pack_header(Kind.STATE, layout, msg.seq, msg.stamp, msg.send_ns),
-        STATE_FIXED.pack(c.refused, c.clamped, c.watchdog_holds, flags, msg.last_applied_seq, msg.round_trip_ns),
-        _vector(msg.q, layout.n, "state q"),
-    ))
+    return b"".join(
+        (
+            _pack_header(Kind.STATE, layout, msg.seq, msg.stamp, msg.send_ns),
+            STATE_FIXED.pack(
+                c.refused, c.clamped, c.watchdog_holds, flags, msg.last_applied_seq, msg.round_trip_ns
+            ),
+            _vector(msg.q, layout.n, "state q"),
+        )
+    )
 
 
 def decode_state(layout: JointLayout, data: bytes) -> StateMsg:
     h = _checked_header(data, Kind.STATE, layout, STATE_FIXED.size + 8 * layout.n)
     refused, clamped, holds, flags, last, rtt = STATE_FIXED.unpack_from(data, HEADER.size)
     q = _read(data, HEADER.size + STATE_FIXED.size, layout.n)
-    return StateMsg(h.seq, h.stamp, q, SafetyCounters(refused, clamped, holds), last, rtt,
-                    bool(flags & STATE_HOLDING), bool(flags & STATE_LOCKSTEP), h.send_ns)
+    return StateMsg(
+        h.seq,
+        h.stamp,
+        q,
+        SafetyCounters(refused, clamped, holds),
+        last,
+        rtt,
+        bool(flags & STATE_HOLDING),
+        bool(flags & STATE_LOCKSTEP),
+        h.send_ns,
+    )
 
 
 # -- command -----------------------------------------------------------------------------------------
@@ -271,12 +299,14 @@ def command_size(n_joints: int) -> int:
 
 
 def encode_command(layout: JointLayout, msg: CommandMsg) -> bytes:
-    return b"".join((
-        _pack_header(Kind.COMMAND, layout, msg.seq, msg.stamp, msg.send_ns),
-        _vector(msg.q, layout.n, "command q"),
-        _vector(msg.qdot, layout.n, "command qdot"),
-        _vector(msg.tau, layout.n, "command tau"),
-    ))
+    return b"".join(
+        (
+            _pack_header(Kind.COMMAND, layout, msg.seq, msg.stamp, msg.send_ns),
+            _vector(msg.q, layout.n, "command q"),
+            _vector(msg.qdot, layout.n, "command qdot"),
+            _vector(msg.tau, layout.n, "command tau"),
+        )
+    )
 
 
 def decode_command(layout: JointLayout, data: bytes) -> CommandMsg:
@@ -303,8 +333,9 @@ def encode_touch(msg: TouchMsg, seq: int = 0) -> bytes:
 def decode_touch(data: bytes) -> TouchMsg:
     h = _checked_header(data, Kind.TOUCH, None, None)
     if len(data) < HEADER.size + TOUCH_FIXED.size:
-        raise ProtocolError(f"touch message of {len(data)} bytes, at least {HEADER.size + TOUCH_FIXED.size} "
-                            "expected", h.seq)
+        raise ProtocolError(
+            f"touch message of {len(data)} bytes, at least {HEADER.size + TOUCH_FIXED.size} expected", h.seq
+        )
     *values, n_name = TOUCH_FIXED.unpack_from(data, HEADER.size)
     _checked_header(data, Kind.TOUCH, None, TOUCH_FIXED.size + n_name)
     try:
@@ -328,29 +359,37 @@ def encode_truth(layout: JointLayout, links: JointLayout, msg: TruthMsg) -> byte
     names = sorted(set(msg.external) | set(msg.contacts), key=lambda name: links.names.index(name))
     zero6, zero3 = np.zeros(6), np.zeros(3)
     entries = [
-        TRUTH_ENTRY.pack(links.names.index(name), *msg.external.get(name, zero6), *msg.contacts.get(name, zero3))
+        TRUTH_ENTRY.pack(
+            links.names.index(name), *msg.external.get(name, zero6), *msg.contacts.get(name, zero3)
+        )
         for name in names
     ]
-    return b"".join((
-        _pack_header(Kind.TRUTH, layout, msg.seq, msg.stamp, msg.send_ns),
-        TRUTH_FIXED.pack(len(entries), 0, links.hash),
-        _vector(msg.q, layout.n, "truth q"),
-        _vector(msg.motor_q, layout.n, "truth motor_q"),
-        _vector(msg.qdot, layout.n, "truth qdot"),
-        _vector(msg.tau, layout.n, "truth tau"),
-        *entries,
-    ))
+    return b"".join(
+        (
+            _pack_header(Kind.TRUTH, layout, msg.seq, msg.stamp, msg.send_ns),
+            TRUTH_FIXED.pack(len(entries), 0, links.hash),
+            _vector(msg.q, layout.n, "truth q"),
+            _vector(msg.motor_q, layout.n, "truth motor_q"),
+            _vector(msg.qdot, layout.n, "truth qdot"),
+            _vector(msg.tau, layout.n, "truth tau"),
+            *entries,
+        )
+    )
 
 
 def decode_truth(layout: JointLayout, links: JointLayout, data: bytes) -> TruthMsg:
     h = _checked_header(data, Kind.TRUTH, layout, None)
     if len(data) < truth_size(layout.n, 0):
-        raise ProtocolError(f"truth message of {len(data)} bytes, at least {truth_size(layout.n, 0)} expected",
-                            h.seq)
+        raise ProtocolError(
+            f"truth message of {len(data)} bytes, at least {truth_size(layout.n, 0)} expected", h.seq
+        )
     n_entries, _, links_hash = TRUTH_FIXED.unpack_from(data, HEADER.size)
     if links_hash != links.hash:
-        raise ProtocolError(f"truth link list mismatch: 0x{links_hash:08x} received, 0x{links.hash:08x} "
-                            f"expected for {list(links.names)}", h.seq)
+        raise ProtocolError(
+            f"truth link list mismatch: 0x{links_hash:08x} received, 0x{links.hash:08x} "
+            f"expected for {list(links.names)}",
+            h.seq,
+        )
     _checked_header(data, Kind.TRUTH, layout, truth_size(layout.n, n_entries) - HEADER.size)
     n = layout.n
     vectors = _read(data, HEADER.size + TRUTH_FIXED.size, 4 * n)
@@ -364,8 +403,17 @@ def decode_truth(layout: JointLayout, links: JointLayout, data: bytes) -> TruthM
             raise ProtocolError(f"truth entry for link index {index}, the robot has {links.n} links", h.seq)
         external[links.names[index]] = np.array(values[:6])
         contacts[links.names[index]] = np.array(values[6:])
-    return TruthMsg(h.seq, h.stamp, vectors[:n], vectors[n : 2 * n], vectors[2 * n : 3 * n], vectors[3 * n :],
-                    external, contacts, h.send_ns)
+    return TruthMsg(
+        h.seq,
+        h.stamp,
+        vectors[:n],
+        vectors[n : 2 * n],
+        vectors[2 * n : 3 * n],
+        vectors[3 * n :],
+        external,
+        contacts,
+        h.send_ns,
+    )
 
 
 # -- info --------------------------------------------------------------------------------------------
@@ -403,12 +451,19 @@ class Info:
             if not isinstance(data, dict):
                 raise ValueError("not a JSON object")
             if data.get("protocol") != PROTOCOL_VERSION:
-                raise ProtocolError(f"protocol version {data.get('protocol')} received, {PROTOCOL_VERSION} "
-                                    "expected")
-            info = cls(robot=str(data["robot"]), joints=[str(j) for j in data["joints"]],
-                       control_dt=float(data["control_dt"]), clock=str(data["clock"]),
-                       links=[str(x) for x in data.get("links", [])], physics_dt=data.get("physics_dt"),
-                       watchdog_cycles=data.get("watchdog_cycles"), protocol=int(data["protocol"]))
+                raise ProtocolError(
+                    f"protocol version {data.get('protocol')} received, {PROTOCOL_VERSION} expected"
+                )
+            info = cls(
+                robot=str(data["robot"]),
+                joints=[str(j) for j in data["joints"]],
+                control_dt=float(data["control_dt"]),
+                clock=str(data["clock"]),
+                links=[str(x) for x in data.get("links", [])],
+                physics_dt=data.get("physics_dt"),
+                watchdog_cycles=data.get("watchdog_cycles"),
+                protocol=int(data["protocol"]),
+            )
         except ProtocolError:
             raise
         except (ValueError, KeyError, TypeError) as exc:
@@ -420,8 +475,11 @@ class Info:
     def check(self, layout: JointLayout, timestep: float | None = None) -> None:
         """Refuse a robot whose joint order or control period differs from the controller's."""
         if tuple(self.joints) != layout.names:
-            raise InterfaceError(f"joint order hash mismatch: robot has {self.joints}, controller expects "
-                                 f"{list(layout.names)}")
+            raise InterfaceError(
+                f"joint order hash mismatch: robot has {self.joints}, controller expects {list(layout.names)}"
+            )
         if timestep is not None and abs(self.control_dt - timestep) > 1e-9:
-            raise InterfaceError(f"control period mismatch: robot {self.robot!r} runs at {self.control_dt} s, "
-                                 f"the controller at {timestep} s")
+            raise InterfaceError(
+                f"control period mismatch: robot {self.robot!r} runs at {self.control_dt} s, "
+                f"the controller at {timestep} s"
+            )

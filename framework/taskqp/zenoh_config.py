@@ -70,13 +70,17 @@ def load_config(
     endpoints = [endpoint] if endpoint is not None else _endpoints(config.get_json(key))
     if port is not None:
         if not endpoints:
-            raise ConfigError(f"--port given but the Zenoh config has no {key} to apply it to",
-                              file=str(path) if path else None)
+            raise ConfigError(
+                f"--port given but the Zenoh config has no {key} to apply it to",
+                file=str(path) if path else None,
+            )
         endpoints = [_with_port(e, port) for e in endpoints]
     try:
         config.insert_json5(key, json.dumps(endpoints))
     except zenoh.ZError as exc:
-        raise ConfigError(f"invalid endpoint in {endpoints}: {exc}", file=str(path) if path else None) from None
+        raise ConfigError(
+            f"invalid endpoint in {endpoints}: {exc}", file=str(path) if path else None
+        ) from None
     return config
 
 

@@ -18,6 +18,7 @@ from types import ModuleType
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from taskqp.robot.module import RobotModule, load_robot_module
 
 # --- Table 2: joints of the ROS URDF (torso-rooted). Hands and wheels are fixed in our model. ----------

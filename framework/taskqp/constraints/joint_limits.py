@@ -32,8 +32,8 @@ Fraction = Annotated[float, Field(gt=0, lt=1)]
 class JointLimitsConfig(ConstraintConfig):
     interaction_distance: Fraction = 0.1  # × joint range: where the damper starts
     safety_distance: Annotated[float, Field(ge=0, lt=1)] = 0.01  # × joint range: where it stops the joint
-    damping: Annotated[float, Field(ge=0)] = 0.0  # ξ (1/s); 0: automatic
-    damping_offset: Annotated[float, Field(ge=0)] = 0.5  # added to automatic ξ (mc_rtc default)
+    damping: Annotated[float, Field(ge=0)] = 0.0  # ξ (rad/s, multiplies a ratio of distances); 0: automatic
+    damping_offset: Annotated[float, Field(ge=0)] = 0.5  # rad/s added to automatic ξ (mc_rtc default)
     velocity: bool = True
     acceleration: bool = True
     torque: bool = False

@@ -30,7 +30,7 @@ Positive = Annotated[float, Field(gt=0)]
 class SelfCollisionConfig(ConstraintConfig):
     interaction_distance: Positive = 0.05  # m, d_i, for pairs that do not set their own
     safety_distance: Annotated[float, Field(ge=0)] = 0.01  # m, d_s
-    damping: Annotated[float, Field(ge=0)] = 0.0  # ξ (1/s); 0: automatic
+    damping: Annotated[float, Field(ge=0)] = 0.0  # ξ (m/s, multiplies a ratio of distances); 0: automatic
     damping_offset: Annotated[float, Field(ge=0)] = 0.1  # m/s added to automatic ξ (mc_rtc default)
 
 

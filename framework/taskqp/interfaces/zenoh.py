@@ -9,7 +9,7 @@ liveliness token disappears, so a stopped robot process never hangs the controll
 
 from __future__ import annotations
 
-import queue
+import threading
 import time
 from typing import Annotated, Any, Literal
 
@@ -23,10 +23,6 @@ from taskqp.interfaces.base import Command, InterfaceConfig, RobotInterface, Sen
 from taskqp.zenoh_config import DEFAULT_ENDPOINT, open_session
 
 _INFO_QUERY_TIMEOUT = 0.5  # s per attempt; start() retries until connect_timeout
-
-
-class _RobotLeft:
-    """Put in the state queue when the robot's liveliness token goes away."""
 
 
 def query_info(session: zenoh.Session, keys: p.Keys, timeout: float) -> p.Info | None:
@@ -65,8 +61,13 @@ class ZenohInterface(RobotInterface):
         self.layout = p.JointLayout(joint_names)
         self.info: p.Info | None = None
         self._session: zenoh.Session | None = None
-        self._states: queue.SimpleQueue[bytes | _RobotLeft] = queue.SimpleQueue()
-        self._pending: Sensors | None = None  # start()'s state, returned again by the first read()
+        self._closed = threading.Event()
+        self._robot_left = False
+        self._tick = min(0.05, config.timeout / 10)  # s, how late a timeout may be noticed
+        # start()'s state, returned again by a read() that comes before any write(): the controller loop
+        # reads at the top of every step, the first included, and a lockstep robot sends nothing new until
+        # that state is answered.
+        self._pending: Sensors | None = None
         self._last_seq = -1
         self._last_stamp = 0.0
         self._skipped = 0
@@ -74,22 +75,29 @@ class ZenohInterface(RobotInterface):
     # -- lifecycle -----------------------------------------------------------------------------------
     def start(self, initial_q: np.ndarray) -> Sensors:
         explicit = "endpoint" in self.cfg.model_fields_set or self.cfg.zenoh_config is None
-        self._session = open_session("controller", self.cfg.zenoh_config,
-                                     endpoint=self.cfg.endpoint if explicit else None)
+        self._session = open_session(
+            "controller", self.cfg.zenoh_config, endpoint=self.cfg.endpoint if explicit else None
+        )
         s, k = self._session, self.keys
         try:
-            s.declare_subscriber(k.state, self._on_state)
+            # A Rust ring channel read by a blocking recv(), not a Python callback: one thread hop less
+            # per cycle, and a stalled controller finds the newest states, not a blocked network thread.
+            self._states = s.declare_subscriber(k.state, zenoh.handlers.RingChannel(64))
+            threading.Thread(target=self._wake, name="taskqp-zenoh-wake", daemon=True).start()
             info = query_info(s, k, self.cfg.connect_timeout)
             if info is None:
                 where = self.cfg.endpoint if explicit else self.cfg.zenoh_config
-                raise InterfaceError(f"no robot process answered on {k.info} within {self.cfg.connect_timeout} s "
-                                     f"({where}); start one with `taskqp sim {k.robot}`")
+                raise InterfaceError(
+                    f"no robot process answered on {k.info} within {self.cfg.connect_timeout} s "
+                    f"({where}); start one with `taskqp sim {k.robot}`"
+                )
             info.check(self.layout, self.timestep)
             self.info = info
             # history: a token declared before this subscriber is reported too (a plain query can miss it)
             s.liveliness().declare_subscriber(k.alive_robot, self._on_robot_alive, history=True)
-            self._publisher = s.declare_publisher(k.command, express=True,
-                                                  congestion_control=zenoh.CongestionControl.BLOCK)
+            self._publisher = s.declare_publisher(
+                k.command, express=True, congestion_control=zenoh.CongestionControl.BLOCK
+            )
             s.liveliness().declare_token(k.alive_controller)
             self._pending = self._next(self.cfg.connect_timeout)
         except BaseException:
@@ -108,6 +116,7 @@ class ZenohInterface(RobotInterface):
     def write(self, command: Command) -> None:
         if self._session is None:
             raise InterfaceError("zenoh interface: write() before start() or after stop()")
+        self._pending = None
         msg = p.CommandMsg(command.seq, command.q, command.qdot, command.tau, self._last_stamp)
         try:
             self._publisher.put(p.encode_command(self.layout, msg))
@@ -115,54 +124,68 @@ class ZenohInterface(RobotInterface):
             raise InterfaceError(f"cannot publish on {self.keys.command}: {exc}") from None
 
     def stop(self) -> None:
+        self._closed.set()
         session, self._session = self._session, None
         if session is not None:
             session.close()  # undeclares the controller's token, subscribers and publisher
 
     # -- states --------------------------------------------------------------------------------------
-    def _on_state(self, sample: zenoh.Sample) -> None:
-        self._states.put(sample.payload.to_bytes())
+    def _poke(self) -> None:
+        """Wake a blocked recv() with an empty state sample that never leaves this session."""
+        session = self._session
+        if session is not None:
+            try:
+                session.put(self.keys.state, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
+            except zenoh.ZError:
+                pass  # closing
+
+    def _wake(self) -> None:
+        while not self._closed.wait(self._tick):
+            self._poke()
 
     def _on_robot_alive(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.DELETE:
-            self._states.put(_RobotLeft())
+            self._robot_left = True
+            self._poke()
 
-    def _decode(self, item: bytes | _RobotLeft) -> Sensors | None:
-        """Sensors of a new state; None for a repeat (lockstep republishes unanswered states)."""
-        if isinstance(item, _RobotLeft):
+    def _decode(self, payload: bytes) -> Sensors | None:
+        """Sensors of a new state; None for a wake-up or a repeat (lockstep republishes unanswered states)."""
+        if self._robot_left:
             raise InterfaceError(f"robot process on {self.keys.prefix} left (its liveliness token is gone)")
+        if not payload:
+            return None
         received_ns = time.monotonic_ns()
-        msg = p.decode_state(self.layout, item)
+        msg = p.decode_state(self.layout, payload)
         if msg.seq <= self._last_seq:
             return None
         self._last_seq, self._last_stamp = msg.seq, msg.stamp
         c = msg.counters
-        extra = {"refused": c.refused, "clamped": c.clamped, "watchdog_holds": c.watchdog_holds,
-                 "last_applied_seq": msg.last_applied_seq, "round_trip_ns": msg.round_trip_ns,
-                 "holding": msg.holding, "latency_ns": received_ns - msg.send_ns, "skipped": self._skipped}
+        extra = {
+            "refused": c.refused,
+            "clamped": c.clamped,
+            "watchdog_holds": c.watchdog_holds,
+            "last_applied_seq": msg.last_applied_seq,
+            "round_trip_ns": msg.round_trip_ns,
+            "holding": msg.holding,
+            "send_ns": msg.send_ns,
+            "latency_ns": received_ns - msg.send_ns,
+            "skipped": self._skipped,
+        }
         return Sensors(q=msg.q, seq=msg.seq, stamp=msg.stamp, extra=extra)
 
     def _next(self, timeout: float) -> Sensors:
         deadline = time.monotonic() + timeout
         while True:
-            remaining = deadline - time.monotonic()
-            try:
-                item = self._states.get(timeout=max(remaining, 0.0))
-            except queue.Empty:
-                raise InterfaceError(f"robot process stopped publishing on {self.keys.state} for "
-                                     f"{timeout} s") from None
-            sensors = self._decode(item)
+            sensors = self._decode(self._states.recv().payload.to_bytes())
             if sensors is not None:
                 return sensors
+            if time.monotonic() >= deadline:
+                raise InterfaceError(f"robot process stopped publishing on {self.keys.state} for {timeout} s")
 
     def _newest(self, sensors: Sensors) -> Sensors:
         """Skip to the newest queued state: a late controller answers the present, not a backlog."""
-        while True:
-            try:
-                item = self._states.get_nowait()
-            except queue.Empty:
-                return sensors
-            newer = self._decode(item)
+        while (sample := self._states.try_recv()) is not None:
+            newer = self._decode(sample.payload.to_bytes())
             if newer is not None:
                 self._skipped += 1
                 newer.extra["skipped"] = self._skipped

@@ -22,7 +22,7 @@ from taskqp.robot.module import RobotModule, load_robot_module
 
 @dataclass(frozen=True)
 class Limits:
-    """Per controlled joint, module order. Units rad, rad/s, rad/s², N·m."""
+    """Per controlled joint, in ``RobotModel.joint_names`` order. Units rad, rad/s, rad/s², N·m."""
 
     lower: np.ndarray
     upper: np.ndarray
@@ -71,11 +71,9 @@ class RobotModel:
                 raise ConfigError(
                     f"unknown joint {joint!r}", file=self._where, loc=("default_posture", joint)
                 )
-        for joint in module.limits:
-            if joint not in controlled:
-                raise ConfigError(
-                    f"not a controlled joint: {joint!r}", file=self._where, loc=("limits", joint)
-                )
+        for joint in module.limits:  # limits of locked joints are allowed and unused
+            if joint not in names:
+                raise ConfigError(f"unknown joint {joint!r}", file=self._where, loc=("limits", joint))
 
         q_full = self._full_default_posture()
         locked = [full.getJointId(n) for n in names if n not in controlled]
@@ -129,6 +127,8 @@ class RobotModel:
         effort = m.effortLimit.copy()
         acceleration = np.full(self.nv, self.module.default_acceleration_limit)
         for name, override in self.module.limits.items():
+            if name not in self.joint_names:
+                continue
             i = self.joint_names.index(name)
             for key, array in (
                 ("lower", lower),
@@ -162,8 +162,18 @@ class RobotModel:
         return rng.uniform(self.limits.lower + margin * span, self.limits.upper - margin * span)
 
     # -- collision geometry --------------------------------------------------------------------
-    @cached_property
+    @property
     def geometry_model(self) -> pin.GeometryModel:
+        """Collision geometry of the controlled robot, with the module's self-collision pairs."""
+        return self._collision[0]
+
+    @property
+    def collision_pairs(self) -> list[CollisionPairSpec]:
+        """The module's self-collision pairs, one per pair of geometries."""
+        return self._collision[1]
+
+    @cached_property
+    def _collision(self) -> tuple[pin.GeometryModel, list[CollisionPairSpec]]:
         """Collision geometry from the URDF ``<collision>`` elements; meshes become convex hulls.
 
         Built on first use (meshes take time to load) with the module's self-collision pairs.
@@ -187,8 +197,7 @@ class RobotModel:
             if isinstance(obj.geometry, coal.BVHModelBase):  # hull-vs-hull ~2 µs, mesh-vs-mesh ~70 µs
                 obj.geometry.buildConvexRepresentation(False)
                 obj.geometry = obj.geometry.convex
-        self._add_collision_pairs(geom)
-        return geom
+        return geom, self._add_collision_pairs(geom)
 
     def link_of_geometry(self, geom: pin.GeometryModel, index: int) -> str:
         return str(self.model.frames[geom.geometryObjects[index].parentFrame].name)
@@ -199,7 +208,7 @@ class RobotModel:
             by_link.setdefault(self.link_of_geometry(geom, i), []).append(i)
         return by_link
 
-    def _add_collision_pairs(self, geom: pin.GeometryModel) -> None:
+    def _add_collision_pairs(self, geom: pin.GeometryModel) -> list[CollisionPairSpec]:
         spec = self.module.self_collision
         by_link = self._geometries_by_link(geom)
         pairs: list[tuple[str, str, float | None, float | None]] = []
@@ -222,12 +231,13 @@ class RobotModel:
             for a, b in combinations(sorted(by_link), 2):
                 if frozenset((a, b)) not in excluded and not self._adjacent(a, b):
                     pairs.append((a, b, None, None))
-        self.collision_pairs: list[CollisionPairSpec] = []
+        specs: list[CollisionPairSpec] = []
         for a, b, di, ds in pairs:
             for ga in by_link[a]:
                 for gb in by_link[b]:
                     geom.addCollisionPair(pin.CollisionPair(ga, gb))
-                    self.collision_pairs.append(CollisionPairSpec(a, b, len(geom.collisionPairs) - 1, di, ds))
+                    specs.append(CollisionPairSpec(a, b, len(geom.collisionPairs) - 1, di, ds))
+        return specs
 
     def _adjacent(self, link_a: str, link_b: str) -> bool:
         """Links on the same joint, or on a joint and its parent joint, count as adjacent."""

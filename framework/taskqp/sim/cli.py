@@ -23,21 +23,36 @@ def etc_dir() -> Path:
 def default_sim_config(robot: str) -> Path:
     path = etc_dir() / "sim" / f"{robot}.yaml"
     if not path.is_file():
-        raise ConfigError(f"no simulator config for robot {robot!r}: {path} does not exist; pass --config FILE")
+        raise ConfigError(
+            f"no simulator config for robot {robot!r}: {path} does not exist; pass --config FILE"
+        )
     return path
 
 
 def add_commands(subparsers: Any) -> None:
     """Add ``sim`` and ``touch`` to the ``taskqp`` command's subparsers."""
-    sim = subparsers.add_parser("sim", help="run the simulated robot process (MuJoCo) on Zenoh",
-                                description="Serve a simulated robot on taskqp/<robot>/ (docs/protocol.md).")
+    sim = subparsers.add_parser(
+        "sim",
+        help="run the simulated robot process (MuJoCo) on Zenoh",
+        description="Serve a simulated robot on taskqp/<robot>/ (docs/protocol.md).",
+    )
     sim.add_argument("robot", help="robot module name (e.g. pepper) or module YAML path")
     sim.add_argument("--config", help="simulator YAML (default: etc/sim/<robot>.yaml)")
     clock = sim.add_mutually_exclusive_group()
-    clock.add_argument("--lockstep", dest="clock", action="store_const", const="lockstep",
-                       help="advance one cycle per controller command: deterministic (default)")
-    clock.add_argument("--realtime", dest="clock", action="store_const", const="realtime",
-                       help="wall-clock cycle of control_dt; latest command wins; watchdog hold")
+    clock.add_argument(
+        "--lockstep",
+        dest="clock",
+        action="store_const",
+        const="lockstep",
+        help="advance one cycle per controller command: deterministic (default)",
+    )
+    clock.add_argument(
+        "--realtime",
+        dest="clock",
+        action="store_const",
+        const="realtime",
+        help="wall-clock cycle of control_dt; latest command wins; watchdog hold",
+    )
     sim.set_defaults(clock="lockstep", func=_cmd_sim)
     sim.add_argument("--scenario", help="scripted touches (YAML, see etc/scenarios/)")
     sim.add_argument("--zenoh-config", help="Zenoh JSON5 file (default: loopback, etc/zenoh/robot.json5)")
@@ -47,13 +62,23 @@ def add_commands(subparsers: Any) -> None:
     sim.add_argument("--duration", type=float, help="s of robot time, then exit")
     sim.add_argument("--max-cycles", type=int, help="control cycles, then exit")
 
-    touch = subparsers.add_parser("touch", help="push a link of a running robot process",
-                                  description="Apply a force to a link of a running `taskqp sim`.")
+    touch = subparsers.add_parser(
+        "touch",
+        help="push a link of a running robot process",
+        description="Apply a force to a link of a running `taskqp sim`.",
+    )
     touch.add_argument("link")
-    touch.add_argument("--force", type=float, nargs=3, required=True, metavar=("FX", "FY", "FZ"),
-                       help="N, world frame")
-    touch.add_argument("--point", type=float, nargs=3, default=[0.0, 0.0, 0.0], metavar=("X", "Y", "Z"),
-                       help="m, in the link frame (default: the link origin)")
+    touch.add_argument(
+        "--force", type=float, nargs=3, required=True, metavar=("FX", "FY", "FZ"), help="N, world frame"
+    )
+    touch.add_argument(
+        "--point",
+        type=float,
+        nargs=3,
+        default=[0.0, 0.0, 0.0],
+        metavar=("X", "Y", "Z"),
+        help="m, in the link frame (default: the link origin)",
+    )
     touch.add_argument("--duration", type=float, required=True, help="s")
     touch.add_argument("--ramp", type=float, default=0.02, help="s of ramp in and out (default 0.02)")
     touch.add_argument("--robot", default="pepper", help="key prefix taskqp/<robot>/ (default pepper)")
@@ -83,7 +108,9 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     recorder = _recorder(robot, args.record) if args.record else None
     session = open_session("robot", args.zenoh_config, port=args.port)
     try:
-        process = RobotProcess(robot, module.name, session, options, recorder)
+        lower, upper = robot.sim_model.lower, robot.sim_model.upper
+        initial = np.clip([module.default_posture.get(n, 0.0) for n in robot.joint_names], lower, upper)
+        process = RobotProcess(robot, module.name, session, options, recorder, initial_q=initial)
         install_signal_handlers(process)
         process.run()
     finally:
@@ -108,7 +135,9 @@ def _cmd_touch(args: argparse.Namespace) -> int:
     from taskqp.zenoh_config import open_session
 
     if not args.duration > 0 or args.ramp < 0:
-        raise ConfigError(f"--duration must be positive and --ramp not negative (got {args.duration}, {args.ramp})")
+        raise ConfigError(
+            f"--duration must be positive and --ramp not negative (got {args.duration}, {args.ramp})"
+        )
     keys = p.Keys(args.robot)
     msg = p.TouchMsg(args.link, np.array(args.point), np.array(args.force), args.duration, args.ramp)
     data = p.encode_touch(msg)
@@ -118,9 +147,12 @@ def _cmd_touch(args: argparse.Namespace) -> int:
         if info is None:
             raise InterfaceError(f"no robot process answered on {keys.info} within {args.timeout} s")
         if args.link not in info.links:
-            raise ConfigError(f"unknown link {args.link!r} (robot {info.robot!r} has: {', '.join(info.links)})")
-        publisher = session.declare_publisher(keys.touch, express=True,
-                                              congestion_control=zenoh.CongestionControl.BLOCK)
+            raise ConfigError(
+                f"unknown link {args.link!r} (robot {info.robot!r} has: {', '.join(info.links)})"
+            )
+        publisher = session.declare_publisher(
+            keys.touch, express=True, congestion_control=zenoh.CongestionControl.BLOCK
+        )
         publisher.put(data)
         time.sleep(0.05)  # let the sample leave before the session closes
     finally:

@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from taskqp.errors import ConfigError
+from taskqp.robot.model import RobotModel
 from taskqp.robot.module import RobotModule
 from taskqp.sim.config import Actuator, SimConfig
 
@@ -38,7 +39,7 @@ class SimModel:
     """The compiled model and where each controlled joint's pieces live in it."""
 
     model: mujoco.MjModel
-    joint_names: list[str]  # controlled, module order
+    joint_names: list[str]  # controlled, in the controller's (pinocchio's) order
     lower: np.ndarray  # rad, joint limits used to clamp commands (module overrides applied)
     upper: np.ndarray
     effort: np.ndarray  # N·m, torque saturation (stiffness × effort limit)
@@ -86,7 +87,9 @@ def build_model(module: RobotModule, config: SimConfig) -> SimModel:
     for name in controlled:
         joint = by_name[name]
         if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
-            raise ConfigError("the simulator drives revolute joints only", file=module.source_name, loc=("joints",))
+            raise ConfigError(
+                "the simulator drives revolute joints only", file=module.source_name, loc=("joints",)
+            )
         lo, hi, eff = _limits(module, joint)
         act = config.actuators.for_joint(name)
         lower.append(lo)
@@ -165,12 +168,14 @@ def _resolve_mesh(uri: str, base: Path, package_paths: list[Path]) -> Path | Non
 
 
 def _controlled_names(module: RobotModule, urdf_joints: list[str]) -> list[str]:
-    if module.joints == "all":
-        return urdf_joints
-    missing = [n for n in module.joints if n not in urdf_joints]
+    """The controller's joint order (pinocchio's), so both ends of the wire agree by construction."""
+    names = RobotModel(module).joint_names
+    missing = [n for n in names if n not in urdf_joints]
     if missing:
-        raise ConfigError(f"not movable joints of the URDF: {missing}", file=module.source_name, loc=("joints",))
-    return list(module.joints)
+        raise ConfigError(
+            f"not movable joints of the URDF in MuJoCo: {missing}", file=module.source_name, loc=("joints",)
+        )
+    return names
 
 
 def _limits(module: RobotModule, joint: mujoco.MjsJoint) -> tuple[float, float, float]:
@@ -182,10 +187,14 @@ def _limits(module: RobotModule, joint: mujoco.MjsJoint) -> tuple[float, float, 
         hi = override.upper if override.upper is not None else hi
         eff = override.effort if override.effort is not None else eff
     if not lo < hi:
-        raise ConfigError("a controlled joint needs position limits", file=module.source_name, loc=("joints",))
+        raise ConfigError(
+            "a controlled joint needs position limits", file=module.source_name, loc=("joints",)
+        )
     if eff <= 0:
         raise ConfigError(
-            f"{joint.name}: a controlled joint needs an effort limit", file=module.source_name, loc=("limits",)
+            f"{joint.name}: a controlled joint needs an effort limit",
+            file=module.source_name,
+            loc=("limits",),
         )
     return lo, hi, eff
 
@@ -282,7 +291,9 @@ def _add_scene(spec: mujoco.MjSpec, config: SimConfig) -> None:
         )
         floor_mat = spec.add_material(name="floor", texrepeat=(8.0, 8.0), reflectance=0.1)
         floor_mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
-        world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(4.0, 4.0, 0.05), material="floor")
+        world.add_geom(
+            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(4.0, 4.0, 0.05), material="floor"
+        )
     shapes = {
         "box": mujoco.mjtGeom.mjGEOM_BOX,
         "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE,

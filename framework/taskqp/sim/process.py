@@ -6,8 +6,12 @@ Two clocks:
   robot advances only when the controller answers, so a run is deterministic for a given seed and as
   fast as both ends allow. While nobody answers, state k is published again every ``idle_period`` s,
   so it does not matter which end starts first.
-* **realtime** — a wall-clock cycle of ``control_dt``; the latest valid command wins; after
-  ``watchdog_cycles`` cycles without one the robot holds the position its encoders last reported.
+* **realtime** — a wall-clock cycle of ``control_dt``; the latest valid command wins; a cycle without
+  a new one repeats the last (as Pepper's DCM does), and after ``watchdog_cycles`` such cycles the
+  watchdog declares a hold (state flag, counter) until a valid command arrives.
+
+Holding always means keeping the last applied command as the reference, or the reset posture before
+the first one; re-targeting to the measured position instead would let gravity sag accumulate.
 
 Both go through the same safety layer: commands that are malformed, non-finite, of the wrong length,
 protocol version or joint order are refused (never applied) and counted; commands outside the joint
@@ -93,7 +97,9 @@ class RobotProcess:
         options: ProcessOptions | None = None,
         recorder: FrameSink | None = None,
         log: bool = True,
+        initial_q: np.ndarray | None = None,
     ) -> None:
+        """``initial_q``: the reference the robot was reset to (held until the first command)."""
         self.robot = robot
         self.options = options or ProcessOptions()
         self.keys = p.Keys(name)
@@ -101,21 +107,29 @@ class RobotProcess:
         bodies = robot.sim_model.link_bodies
         self.links = p.JointLayout(sorted(bodies, key=bodies.__getitem__))
         self.gate = _CommandGate(self.layout, robot.sim_model.lower, robot.sim_model.upper)
-        self.info = p.Info(robot=name, joints=list(robot.joint_names), control_dt=robot.control_dt,
-                           clock=self.options.clock, links=list(self.links.names), physics_dt=robot.physics_dt,
-                           watchdog_cycles=robot.config.watchdog_cycles)
+        self.info = p.Info(
+            robot=name,
+            joints=list(robot.joint_names),
+            control_dt=robot.control_dt,
+            clock=self.options.clock,
+            links=list(self.links.names),
+            physics_dt=robot.physics_dt,
+            watchdog_cycles=robot.config.watchdog_cycles,
+        )
         self._session = session
         self._recorder = recorder
         self._log = log
         self._stop = threading.Event()
-        self._commands: queue.SimpleQueue[tuple[int, bytes]] = queue.SimpleQueue()
+        self._finished = threading.Event()
         self._touches: queue.SimpleQueue[p.TouchMsg] = queue.SimpleQueue()
         self._sent_ns: deque[tuple[int, int]] = deque(maxlen=8)  # (seq, send ns) of recent states
         self._last_applied = -1
         self._round_trip = -1
         self._holding = False
-        self._hold_q = robot.encoders()
-        self._declared: list[zenoh.Publisher | zenoh.Subscriber | zenoh.Queryable | zenoh.LivelinessToken] = []
+        self._hold_q = np.array(initial_q, dtype=float) if initial_q is not None else robot.encoders()
+        self._declared: list[
+            zenoh.Publisher | zenoh.Subscriber | zenoh.Queryable | zenoh.LivelinessToken
+        ] = []
 
     # -- lifecycle -----------------------------------------------------------------------------------
     def stop(self) -> None:
@@ -126,8 +140,10 @@ class RobotProcess:
         """Serve until stopped or a cycle/duration limit is reached; returns the number of cycles run."""
         self._declare()
         try:
-            self._say(f"robot {self.keys.robot!r}: {self.layout.n} joints, {self.robot.control_dt * 1e3:g} ms "
-                      f"{self.options.clock} on {self.keys.prefix}/**")
+            self._say(
+                f"robot {self.keys.robot!r}: {self.layout.n} joints, {self.robot.control_dt * 1e3:g} ms "
+                f"{self.options.clock} on {self.keys.prefix}/**"
+            )
             if self.options.clock == "lockstep":
                 self._run_lockstep()
             else:
@@ -135,20 +151,26 @@ class RobotProcess:
         finally:
             self._undeclare()
         c = self.gate.counters
-        self._say(f"stopped after {self.robot.cycle} cycles ({self.robot.time:.2f} s robot time); refused "
-                  f"{c.refused}, clamped {c.clamped}, watchdog holds {c.watchdog_holds}")
+        self._say(
+            f"stopped after {self.robot.cycle} cycles ({self.robot.time:.2f} s robot time); refused "
+            f"{c.refused}, clamped {c.clamped}, watchdog holds {c.watchdog_holds}"
+        )
         return self.robot.cycle
 
     def _declare(self) -> None:
         s, k = self._session, self.keys
-        self._state_pub = s.declare_publisher(k.state, express=True,
-                                              congestion_control=zenoh.CongestionControl.DROP)
-        self._truth_pub = s.declare_publisher(k.truth, express=True,
-                                              congestion_control=zenoh.CongestionControl.DROP)
+        # A Rust FIFO channel, not a Python callback: one thread hop less on the critical path.
+        self._command_sub = s.declare_subscriber(k.command)
+        self._state_pub = s.declare_publisher(
+            k.state, express=True, congestion_control=zenoh.CongestionControl.DROP
+        )
+        self._truth_pub = s.declare_publisher(
+            k.truth, express=True, congestion_control=zenoh.CongestionControl.DROP
+        )
         self._declared += [
             self._state_pub,
             self._truth_pub,
-            s.declare_subscriber(k.command, self._on_command),
+            self._command_sub,
             s.declare_subscriber(k.touch, self._on_touch),
             s.declare_queryable(k.info, self._on_info),
             s.liveliness().declare_subscriber(k.alive_controller, self._on_controller, history=True),
@@ -167,13 +189,13 @@ class RobotProcess:
 
     def _done(self) -> bool:
         o = self.options
-        return (self._stop.is_set() or (o.max_cycles is not None and self.robot.cycle >= o.max_cycles)
-                or (o.duration is not None and self.robot.time >= o.duration - 1e-9))
+        return (
+            self._stop.is_set()
+            or (o.max_cycles is not None and self.robot.cycle >= o.max_cycles)
+            or (o.duration is not None and self.robot.time >= o.duration - 1e-9)
+        )
 
     # -- zenoh callbacks (zenoh threads; they only hand over to the loop) -------------------------------
-    def _on_command(self, sample: zenoh.Sample) -> None:
-        self._commands.put((time.monotonic_ns(), sample.payload.to_bytes()))
-
     def _on_touch(self, sample: zenoh.Sample) -> None:
         try:
             touch = p.decode_touch(sample.payload.to_bytes())
@@ -196,8 +218,17 @@ class RobotProcess:
     def _publish(self) -> None:
         r = self.robot
         now = time.monotonic_ns()
-        state = p.StateMsg(r.cycle, r.time, r.encoders(), self.gate.counters, self._last_applied,
-                           self._round_trip, self._holding, self.options.clock == "lockstep", now)
+        state = p.StateMsg(
+            r.cycle,
+            r.time,
+            r.encoders(),
+            self.gate.counters,
+            self._last_applied,
+            self._round_trip,
+            self._holding,
+            self.options.clock == "lockstep",
+            now,
+        )
         self._state_pub.put(p.encode_state(self.layout, state))
         self._sent_ns.append((r.cycle, now))
         if not _matching(self._truth_pub):
@@ -231,14 +262,32 @@ class RobotProcess:
             self._round_trip = received_ns - sent if sent is not None else -1
         return seq, q
 
+    def _wake(self) -> None:
+        """Thread: an empty local sample on the command key every idle period, so that the blocking
+        ``recv`` of the lockstep loop returns to republish, and to notice a stop request."""
+        while not self._finished.wait(self.options.idle_period):
+            self._session.put(self.keys.command, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
+
     def _run_lockstep(self) -> None:
         idle = self.options.idle_period
+        waker = threading.Thread(target=self._wake, name="taskqp-sim-wake", daemon=True)
+        waker.start()
+        try:
+            self._lockstep_loop(idle)
+        finally:
+            self._finished.set()
+            waker.join()
+
+    def _lockstep_loop(self, idle: float) -> None:
         self._publish()
+        last_publish = time.monotonic()
         while not self._done():
-            try:
-                received_ns, payload = self._commands.get(timeout=idle)
-            except queue.Empty:
-                self._publish()  # nobody answered (yet): say it again for a controller that joins late
+            payload = self._command_sub.recv().payload.to_bytes()
+            received_ns = time.monotonic_ns()
+            if not payload:  # the waker: nobody answered (yet), say it again for a controller joining late
+                if time.monotonic() - last_publish >= idle:
+                    self._publish()
+                    last_publish = time.monotonic()
                 continue
             seq, q = self._admit(received_ns, payload)
             if seq != self.robot.cycle:
@@ -250,12 +299,13 @@ class RobotProcess:
             self._holding = q is None
             self._step(self._hold_q)
             self._publish()
+            last_publish = time.monotonic()
 
     def _run_realtime(self) -> None:
         dt = self.robot.control_dt
         watchdog = self.robot.config.watchdog_cycles
         last_valid_cycle: int | None = None
-        command = self._hold_q  # before any command: the posture the robot was reset to
+        command = self._hold_q
         self._publish()
         tick = time.perf_counter() + dt
         while not self._done():
@@ -264,19 +314,17 @@ class RobotProcess:
             if time.perf_counter() > tick:  # a whole cycle lost (machine stalled): restart the schedule
                 tick = time.perf_counter() + dt
             newest: np.ndarray | None = None
-            while True:
-                try:
-                    received_ns, payload = self._commands.get_nowait()
-                except queue.Empty:
-                    break
-                seq, q = self._admit(received_ns, payload)
+            while (sample := self._command_sub.try_recv()) is not None:
+                payload = sample.payload.to_bytes()
+                if not payload:
+                    continue
+                seq, q = self._admit(time.monotonic_ns(), payload)
                 if q is not None and seq is not None and seq > self._last_applied:
                     newest, self._last_applied = q, seq
             if newest is not None:
                 command, last_valid_cycle, self._holding = newest, self.robot.cycle, False
             elif last_valid_cycle is not None and self.robot.cycle - last_valid_cycle >= watchdog:
-                if not self._holding:  # latch where the robot is, not where the silent controller sent it
-                    command, self._holding = self.robot.encoders(), True
+                self._holding = True
                 self.gate.counters.watchdog_holds += 1
             self._step(command)
             self._publish()

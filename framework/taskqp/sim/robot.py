@@ -19,6 +19,7 @@ from taskqp.robot.module import RobotModule
 from taskqp.sim.config import SimConfig
 from taskqp.sim.model import SimModel, build_model
 from taskqp.sim.scenario import Scenario, Touch
+from taskqp.yamlio import validate
 
 
 @dataclass(frozen=True)
@@ -60,9 +61,11 @@ class SimRobot:
         if scenario is not None:
             scenario.check_links(list(self.sim_model.link_bodies))
         self.default_q: np.ndarray = np.clip(  # rad, the module's default posture within the limits
-
-            [module.default_posture.get(n, 0.0) for n in self.joint_names], self.sim_model.lower, self.sim_model.upper
+            [module.default_posture.get(n, 0.0) for n in self.joint_names],
+            self.sim_model.lower,
+            self.sim_model.upper,
         )
+        self._link_names = {i: n for n, i in self.sim_model.link_bodies.items()}  # body id -> link
         self._touches: list[Touch] = []
         self._pending: deque[np.ndarray] = deque()
         self._ref = self.default_q.copy()
@@ -111,16 +114,17 @@ class SimRobot:
         return self._encoders.copy()
 
     def truth(self) -> Truth:
-        m, d, sm = self.mj_model, self.mj_data, self.sim_model
-        names = {i: n for n, i in sm.link_bodies.items()}
-        external = {names[b]: d.xfrc_applied[b].copy() for b in range(1, m.nbody) if d.xfrc_applied[b].any()}
+        d, sm = self.mj_data, self.sim_model
+        names = self._link_names
+        pushed = np.flatnonzero(d.xfrc_applied.any(axis=1))
+        external = {names[b]: d.xfrc_applied[b].copy() for b in pushed.tolist() if b in names}
         return Truth(
             q=sm.link_q(d.qpos),
             motor_q=d.qpos[sm.motor_qpos].copy(),
             qdot=sm.link_qdot(d.qvel),
             tau=d.actuator_force[: len(self.joint_names)].copy(),
             external=external,
-            contacts=self._contact_forces(names),
+            contacts=self._contact_forces(),
             time=self.time,
             cycle=self.cycle,
         )
@@ -131,15 +135,8 @@ class SimRobot:
         """Start a touch now: ``force`` (N, world) at ``point`` (m, link frame) for ``duration`` s."""
         if link not in self.sim_model.link_bodies:
             raise ConfigError(f"unknown link {link!r}")
-        touch = Touch(
-            link=link,
-            point=tuple(float(v) for v in point),  # type: ignore[arg-type]
-            force=tuple(float(v) for v in force),  # type: ignore[arg-type]
-            onset=self.time,
-            duration=duration,
-            ramp=ramp,
-        )
-        self._touches.append(touch)
+        touch = {"link": link, "point": list(point), "force": list(force), "onset": self.time}
+        self._touches.append(validate(Touch, touch | {"duration": duration, "ramp": ramp}, prefix=("touch",)))
 
     def _set_reference_ramp(self, rate: np.ndarray) -> None:
         """Start the cycle's reference at the previous one, ramping at ``rate`` (rad/s).
@@ -161,8 +158,8 @@ class SimRobot:
             d.xfrc_applied[body] += touch.wrench(m, d, body, t)
         self._touches = [touch for touch in self._touches if touch.end > t]
 
-    def _contact_forces(self, names: dict[int, str]) -> dict[str, np.ndarray]:
-        m, d = self.mj_model, self.mj_data
+    def _contact_forces(self) -> dict[str, np.ndarray]:
+        m, d, names = self.mj_model, self.mj_data, self._link_names
         out: dict[str, np.ndarray] = {}
         wrench = np.zeros(6)
         for i in range(d.ncon):

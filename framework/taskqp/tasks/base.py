@@ -7,7 +7,8 @@ acceleration is J q̈ + J̇q̇. Its desired acceleration is a stiffness/damping 
 
 and its cost is w ‖W (J q̈ + J̇q̇ − a*)‖², given to the solver as rows A q̈ ≈ b with
 A = √w W J and b = √w W (a* − J̇q̇). Subclasses implement :meth:`Task.compute` (e, J, J̇q̇) and
-:meth:`Task.reset`; the base class does the rest. Rows are backend-neutral numpy arrays.
+:meth:`Task.hold` (target := current value); the base class does the rest. Rows are
+backend-neutral numpy arrays.
 """
 
 from __future__ import annotations
@@ -83,9 +84,16 @@ class Task(ABC):
     def damping(self, value: float | None) -> None:
         self._damping = value
 
+    target_given = False  # set by subclasses whose config named a target
+
     @abstractmethod
+    def hold(self, state: RobotState) -> None:
+        """Make the current value the target in every dimension (e = 0): the task then asks for no motion."""
+
     def reset(self, state: RobotState) -> None:
-        """Called at controller start: targets not given in the config become the current value."""
+        """Called at controller start: a target the config did not give becomes the current value."""
+        if not self.target_given:
+            self.hold(state)
 
     @abstractmethod
     def compute(self, state: RobotState) -> None:

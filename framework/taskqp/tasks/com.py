@@ -22,11 +22,10 @@ class CoMTask(Task):
         self.dim = 3
         super().__init__(config, robot)
         self.target = np.zeros(3) if config.target is None else np.array(config.target)
-        self._given = config.target is not None
+        self.target_given = config.target is not None
 
-    def reset(self, state: RobotState) -> None:
-        if not self._given:
-            self.target[:] = state.com()[0]
+    def hold(self, state: RobotState) -> None:
+        self.target[:] = state.com()[0]
 
     def set_target(self, target: np.ndarray) -> None:
         self.target[:] = target

@@ -1,4 +1,4 @@
-"""What the frame tasks share: a frame by name and a target pose from YAML."""
+"""What the frame tasks share: a frame by name and a target placement from YAML."""
 
 from __future__ import annotations
 
@@ -7,17 +7,24 @@ import pinocchio as pin
 from pydantic import model_validator
 
 from taskqp.robot.model import RobotModel
+from taskqp.robot.state import RobotState
 from taskqp.tasks.base import Task, TaskConfig
 
 
 class FrameTaskConfig(TaskConfig):
     frame: str
+
+
+class PositionTargetConfig(FrameTaskConfig):
     position: tuple[float, float, float] | None = None  # m, world; None: the position at start
+
+
+class OrientationTargetConfig(FrameTaskConfig):
     rpy: tuple[float, float, float] | None = None  # rad, world roll-pitch-yaw; None: orientation at start
     quaternion: tuple[float, float, float, float] | None = None  # (x, y, z, w), alternative to rpy
 
     @model_validator(mode="after")
-    def _one_orientation(self) -> FrameTaskConfig:
+    def _one_orientation(self) -> OrientationTargetConfig:
         if self.rpy is not None and self.quaternion is not None:
             raise ValueError("give rpy or quaternion, not both")
         return self
@@ -31,8 +38,12 @@ class FrameTaskConfig(TaskConfig):
         return None
 
 
+class PoseTargetConfig(PositionTargetConfig, OrientationTargetConfig):
+    pass
+
+
 class FrameTask(Task):
-    """Holds ``frame_id`` and a target placement (``target``); subclasses choose the error."""
+    """Holds ``frame_id`` and a target placement ``target``; subclasses choose the error."""
 
     Config = FrameTaskConfig
 
@@ -40,15 +51,19 @@ class FrameTask(Task):
         super().__init__(config, robot)
         self.frame_id = robot.frame_id(config.frame, loc=("frame",))
         self.target = pin.SE3.Identity()
-        rotation = config.rotation()
-        if config.position is not None:
-            self.target.translation = np.array(config.position)
+        position = getattr(config, "position", None)
+        rotation = config.rotation() if isinstance(config, OrientationTargetConfig) else None
+        if position is not None:
+            self.target.translation = np.array(position)
         if rotation is not None:
             self.target.rotation = rotation
-        self._position_given = config.position is not None
+        self._position_given = position is not None
         self._rotation_given = rotation is not None
 
-    def reset(self, state) -> None:  # type: ignore[no-untyped-def]
+    def hold(self, state: RobotState) -> None:
+        self.target = state.frame_placement(self.frame_id).copy()
+
+    def reset(self, state: RobotState) -> None:
         current = state.frame_placement(self.frame_id)
         if not self._position_given:
             self.target.translation = current.translation.copy()

@@ -6,13 +6,15 @@ import pinocchio as pin
 
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import LOCAL, RobotState
-from taskqp.tasks.frame import FrameTask, FrameTaskConfig
+from taskqp.tasks.frame import FrameTask, OrientationTargetConfig
 
 
 class OrientationTask(FrameTask):
     """3-D; velocity is the body angular velocity ω = J q̇ (J: angular rows of the LOCAL Jacobian)."""
 
-    def __init__(self, config: FrameTaskConfig, robot: RobotModel) -> None:
+    Config = OrientationTargetConfig
+
+    def __init__(self, config: OrientationTargetConfig, robot: RobotModel) -> None:
         self.dim = 3
         super().__init__(config, robot)
 

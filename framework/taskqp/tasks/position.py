@@ -6,13 +6,15 @@ import numpy as np
 
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import LWA, RobotState
-from taskqp.tasks.frame import FrameTask, FrameTaskConfig
+from taskqp.tasks.frame import FrameTask, PositionTargetConfig
 
 
 class PositionTask(FrameTask):
     """3-D; J is the linear part of the LOCAL_WORLD_ALIGNED frame Jacobian, J̇q̇ the classical drift."""
 
-    def __init__(self, config: FrameTaskConfig, robot: RobotModel) -> None:
+    Config = PositionTargetConfig
+
+    def __init__(self, config: PositionTargetConfig, robot: RobotModel) -> None:
         self.dim = 3
         super().__init__(config, robot)
 

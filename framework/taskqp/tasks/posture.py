@@ -30,6 +30,9 @@ class PostureTask(Task):
             self._given[i] = True
         self.jacobian[:] = np.eye(robot.nv)
 
+    def hold(self, state: RobotState) -> None:
+        self.target[:] = state.q
+
     def reset(self, state: RobotState) -> None:
         self.target[~self._given] = state.q[~self._given]
 

@@ -6,13 +6,15 @@ import pinocchio as pin
 
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import LOCAL, RobotState
-from taskqp.tasks.frame import FrameTask, FrameTaskConfig
+from taskqp.tasks.frame import FrameTask, PoseTargetConfig
 
 
 class TransformTask(FrameTask):
     """6-D; velocity is the body twist J q̇ (LOCAL Jacobian), J̇q̇ the LOCAL spatial drift."""
 
-    def __init__(self, config: FrameTaskConfig, robot: RobotModel) -> None:
+    Config = PoseTargetConfig
+
+    def __init__(self, config: PoseTargetConfig, robot: RobotModel) -> None:
         self.dim = 6
         super().__init__(config, robot)
 

@@ -10,6 +10,7 @@ exactly the same functions. Each raises ``AssertionError`` with a message saying
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
@@ -18,6 +19,7 @@ import numpy as np
 from taskqp.config import controller_schema, validate_entry
 from taskqp.constraints.base import Constraint
 from taskqp.controller import Controller
+from taskqp.plugin import Plugin
 from taskqp.robot.model import RobotModel, load_robot
 from taskqp.robot.state import RobotState
 from taskqp.solver.backends import SolverConfig
@@ -54,7 +56,7 @@ def _build(kind: str, kind_or_class: str | type, params: dict[str, Any]) -> tupl
     if isinstance(kind_or_class, str):
         return validate_entry(kind, {"type": kind_or_class, **params}, file=None, loc=(kind,))
     cls: Any = kind_or_class
-    return cls, cls.Config.model_validate({"type": params.pop("type", cls.__name__), **params})
+    return cls, cls.Config.model_validate({"type": cls.__name__, **params})
 
 
 def check_task(
@@ -74,6 +76,7 @@ def check_task(
     """
     model = _robot(robot)
     cls, cfg = _build("tasks", type_name, params)
+    type_name = cfg.type
     assert issubclass(cls, Task), f"{cls.__name__} does not derive from taskqp.tasks.base.Task"
     rng = np.random.default_rng(seed)
     state = RobotState(model)
@@ -83,7 +86,7 @@ def check_task(
         q, v = _random_state(model, rng)
         state.update(q, v)
         task.reset(state)
-        task.update(state)
+        task.update(state)  # with the configured targets: shapes and finiteness
         dim = task.dim
         for name, shape in (
             ("error", (dim,)),
@@ -95,7 +98,9 @@ def check_task(
             value = getattr(task, name)
             assert value.shape == shape, f"{type_name}: {name} has shape {value.shape}, expected {shape}"
             assert np.all(np.isfinite(value)), f"{type_name}: {name} is not finite"
-        assert np.allclose(task.error, 0.0, atol=1e-9), f"{type_name}: reset() did not make the error zero"
+        task.hold(state)
+        task.update(state)
+        assert np.allclose(task.error, 0.0, atol=1e-9), f"{type_name}: hold() did not make the error zero"
         J, drift = task.jacobian.copy(), task.jdot_qdot.copy()
 
         def at(qq: np.ndarray, what: str, t: Task = task, vv: np.ndarray = v) -> np.ndarray:
@@ -140,6 +145,7 @@ def check_constraint(
     joint's range), where a constraint on its own must be satisfiable."""
     model = _robot(robot)
     cls, cfg = _build("constraints", type_name, params)
+    type_name = cfg.type
     assert issubclass(cls, Constraint), (
         f"{cls.__name__} does not derive from taskqp.constraints.base.Constraint"
     )
@@ -186,23 +192,32 @@ def check_constraint(
 
 
 def check_plugin(
-    type_name: str, params: dict[str, Any], controller: dict[str, Any], *, steps: int = 50
+    type_name: str | type[Plugin],
+    params: dict[str, Any],
+    controller: dict[str, Any],
+    *,
+    steps: int = 50,
+    tolerance: float = 1e-12,
 ) -> None:
-    """Configure from YAML (and from its own dump, round trip), run, reset twice, same result twice;
-    its type appears in the exported JSON Schema."""
+    """Configure from YAML (and from its own dump, round trip), run, reset twice, the same motion from
+    two controllers built alike (within ``tolerance``, rad: solvers are deterministic only to rounding);
+    a registered type appears in the exported JSON Schema. ``controller`` is a controller YAML mapping
+    (kinematic interface by default) without the plugin."""
     from taskqp.config import ControllerConfig
 
     cls, cfg = _build("plugins", type_name, params)
+    name = cfg.type
+    assert issubclass(cls, Plugin), f"{cls.__name__} does not derive from taskqp.plugin.Plugin"
     dumped = cfg.model_dump(mode="json", exclude_none=True)
-    _, again = _build("plugins", type_name, {k: v for k, v in dumped.items() if k != "type"})
-    assert again == cfg, f"{type_name}: config does not survive a YAML round trip ({cfg} → {again})"
-    config = ControllerConfig.model_validate({**controller, "plugins": [{"type": type_name, **params}]})
+    again = cls.Config.model_validate(dumped)
+    assert again == cfg, f"{name}: config does not survive a YAML round trip ({cfg} → {again})"
+    config = ControllerConfig.model_validate(controller)
     runs = []
     for _ in range(2):
         ctrl = Controller(config)
+        plugin = cls(cfg, ctrl)
+        ctrl.plugins.append(plugin)
         ctrl.start()
-        plugin = ctrl.plugins[0]
-        assert isinstance(plugin, cls)
         plugin.reset(ctrl)
         plugin.reset(ctrl)  # twice must be harmless
         trajectory = []
@@ -210,14 +225,15 @@ def check_plugin(
             ctrl.step()
             trajectory.append(ctrl.q_d.copy())
         values = plugin.log_values()
-        assert all(isinstance(v, float | int) for v in values.values()), (
-            f"{type_name}: log_values not scalars"
-        )
+        assert all(isinstance(v, float | int) for v in values.values()), f"{name}: log_values not scalars"
         ctrl.stop()
         runs.append(np.array(trajectory))
-    assert np.array_equal(runs[0], runs[1]), f"{type_name}: two runs from the same config differ"
-    schema = controller_schema()
-    assert type_name in str(schema["$defs"]), f"{type_name}: missing from the controller JSON Schema"
+    gap = float(np.max(np.abs(runs[0] - runs[1])))
+    assert gap <= tolerance, f"{name}: two runs from the same config differ by {gap:.3g} rad"
+    if isinstance(type_name, str):
+        assert f'"const": "{name}"' in json.dumps(controller_schema()), (
+            f"{name}: missing from the JSON Schema"
+        )
 
 
 def check_robot_module(name_or_path: str) -> None:

@@ -22,7 +22,7 @@ class Waypoint(BaseModel):
 class PostureSequenceConfig(PluginConfig):
     task: str = "posture"  # the posture task to drive
     waypoints: list[Waypoint]
-    loop: bool = False  # start over after the last waypoint's time + ``period``
+    loop: bool = False  # start over once ``period`` s have passed since the (re)start
     period: Annotated[float, Field(gt=0)] | None = None  # s, with loop
 
 

@@ -1,0 +1,328 @@
+"""The robot process and the controller's Zenoh interface, end to end over loopback.
+
+Every test starts real ``python -m taskqp.sim.process`` subprocesses on free ports (the interface is
+started while the process is still importing, so start-up order is exercised each time).
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from taskqp import protocol as p
+from taskqp.errors import InterfaceError
+from taskqp.interfaces.base import Command, Sensors
+from taskqp.interfaces.zenoh import ZenohInterface, query_info
+from taskqp.robot.model import load_robot
+from taskqp.zenoh_config import open_session
+
+Spawn = Callable[..., Any]  # conftest.spawn_robot
+Connect = Callable[..., tuple[ZenohInterface, Sensors]]  # conftest.connect
+JOINTS = load_robot("pepper").joint_names  # the order both ends use
+DT = 0.012
+DEG = np.pi / 180
+
+
+def hold(interface: ZenohInterface, sensors: Sensors, q: np.ndarray) -> Sensors:
+    """Answer ``sensors`` with ``q`` and return the next state."""
+    zeros = np.zeros(len(q))
+    interface.write(Command(q, zeros, zeros, sensors.seq))
+    return interface.read()
+
+
+def _ramp(q0: np.ndarray, q1: np.ndarray, k: int, n: int) -> np.ndarray:
+    s = 0.5 - 0.5 * np.cos(np.pi * min(k, n) / n)
+    return q0 + s * (q1 - q0)
+
+
+def test_posture_motion_converges(spawn_robot: Spawn, connect: Connect) -> None:
+    proc = spawn_robot()
+    interface, sensors = connect(proc)
+    q0 = sensors.q.copy()
+    target = q0.copy()
+    moves = {"HeadYaw": 0.6, "HeadPitch": -0.2, "LShoulderPitch": 1.0}
+    for name, value in moves.items():
+        target[JOINTS.index(name)] = value
+    for k in range(150):  # 1 s cosine ramp, then 0.8 s of holding
+        sensors = hold(interface, sensors, _ramp(q0, target, k, 83))
+    error = np.abs(sensors.q - target)
+    for name in ("HeadYaw", "HeadPitch"):
+        assert error[JOINTS.index(name)] < 1.5 * DEG, f"{name}: {error[JOINTS.index(name)] / DEG:.2f}°"
+    # the shoulder carries the arm: position control leaves a gravity sag of a few degrees
+    i = JOINTS.index("LShoulderPitch")
+    assert error[i] < 4 * DEG, f"LShoulderPitch: {error[i] / DEG:.2f}°"
+    assert sensors.extra["refused"] == 0 and sensors.extra["last_applied_seq"] == sensors.seq - 1
+
+
+def _run_sequence(interfaces: list[tuple[ZenohInterface, Sensors]], cycles: int) -> list[list[tuple]]:
+    """Drive several lockstep robots with the same commands, in turn; their state sequences."""
+    q0 = interfaces[0][1].q.copy()
+    traces: list[list[tuple]] = [[] for _ in interfaces]
+    current = [s for _, s in interfaces]
+    for k in range(cycles):
+        q = q0 + 0.3 * np.sin(2 * np.pi * k * DT) * (np.arange(len(q0)) % 3 == 0)
+        for j, (interface, _) in enumerate(interfaces):
+            s = current[j]
+            traces[j].append((s.seq, s.stamp, s.q.tobytes()))
+            current[j] = hold(interface, s, q)
+    return traces
+
+
+def test_lockstep_runs_with_the_same_seed_are_identical(spawn_robot: Spawn, connect: Connect) -> None:
+    procs = [spawn_robot("--seed", "3"), spawn_robot("--seed", "3"), spawn_robot("--seed", "4")]
+    same_a, same_b, other = _run_sequence([connect(proc) for proc in procs], 120)
+    assert [seq for seq, _, _ in same_a] == list(range(120))
+    assert same_a == same_b
+    assert same_a != other  # the seed drives the encoder noise
+
+
+LEFT_ARM = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]
+
+
+def _largest_joint_torque(link: str, force: np.ndarray, q_by_name: dict[str, float]) -> tuple[str, float]:
+    """The arm joint that a force at the link origin loads most, and the sign of that load (J^T f)."""
+    robot = load_robot("pepper")
+    model = robot.model
+    data = model.createData()
+    q = np.array([q_by_name[name] for name in robot.joint_names])
+    jacobian = pin.computeFrameJacobian(model, data, q, model.getFrameId(link), pin.LOCAL_WORLD_ALIGNED)
+    tau = dict(zip(robot.joint_names, jacobian[:3].T @ force, strict=True))
+    joint = max(LEFT_ARM, key=lambda name: abs(tau[name]))
+    return joint, float(np.sign(tau[joint]))
+
+
+def test_scripted_touch_deflects_the_joint_in_the_force_direction(
+    spawn_robot: Spawn, connect: Connect, tmp_path: Path
+) -> None:
+    force = np.array([10.0, 0.0, 0.0])  # N, world: push the hanging left forearm forward
+    scenario = tmp_path / "push.yaml"
+    scenario.write_text(
+        "touches:\n  - {link: LForeArm, point: [0, 0, 0], force: [10, 0, 0], onset: 0.6, "
+        "duration: 0.6, ramp: 0.1}\n"
+    )
+    proc = spawn_robot("--scenario", str(scenario))
+    interface, sensors = connect(proc)
+    q0 = sensors.q.copy()
+    before = during = q0
+    for _ in range(100):
+        sensors = hold(interface, sensors, q0)
+        if sensors.seq == 45:  # 0.54 s, before the onset
+            before = sensors.q.copy()
+        if sensors.seq == 90:  # 1.08 s, 0.38 s into the full push
+            during = sensors.q.copy()
+    joint, sign = _largest_joint_torque("LForeArm", force, dict(zip(JOINTS, before, strict=True)))
+    i = JOINTS.index(joint)
+    assert sign * (during[i] - before[i]) > 1 * DEG, (
+        f"{joint} moved {(during[i] - before[i]) / DEG:+.2f}°, expected sign {sign:+.0f}"
+    )
+
+
+def test_refused_and_clamped_commands_are_counted(spawn_robot: Spawn, connect: Connect) -> None:
+    proc = spawn_robot()
+    interface, s0 = connect(proc)
+    layout = p.JointLayout(JOINTS)
+    q0 = s0.q.copy()
+    zeros = np.zeros(len(JOINTS))
+
+    nan = q0.copy()
+    nan[JOINTS.index("HeadYaw")] = np.nan
+    s1 = hold(interface, s0, nan)
+    assert (s1.extra["refused"], s1.extra["last_applied_seq"], s1.extra["holding"]) == (1, -1, True)
+
+    # a controller with one joint missing, and one speaking another protocol version
+    session = open_session("controller", endpoint=proc.endpoint)
+    try:
+        rogue = session.declare_publisher(p.Keys("pepper").command)
+        short = p.JointLayout(JOINTS[:-1])
+        rogue.put(p.encode_command(short, p.CommandMsg(s1.seq, q0[:-1], zeros[:-1], zeros[:-1])))
+        s2 = interface.read()
+        future = bytearray(p.encode_command(layout, p.CommandMsg(s2.seq, q0 + 0.3, zeros, zeros)))
+        future[4] = 2
+        rogue.put(bytes(future))
+        s3 = interface.read()
+    finally:
+        session.close()
+    assert (s3.extra["refused"], s3.extra["last_applied_seq"], s3.extra["clamped"]) == (3, -1, 0)
+    np.testing.assert_allclose(s3.q, q0, atol=0.5 * DEG)  # never applied: still where it started
+
+    beyond = q0.copy()
+    beyond[JOINTS.index("HeadYaw")] = 10.0  # rad, far past the limit
+    s4 = hold(interface, s3, beyond)
+    assert (s4.extra["refused"], s4.extra["clamped"], s4.extra["last_applied_seq"]) == (3, 1, s3.seq)
+    assert not s4.extra["holding"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["kill", "term"])
+def test_stopping_the_robot_process_makes_read_fail_within_the_timeout(
+    spawn_robot: Spawn, connect: Connect, sig: int
+) -> None:
+    proc = spawn_robot()
+    interface, sensors = connect(proc, timeout=1.5)
+    for _ in range(5):
+        sensors = hold(interface, sensors, sensors.q)
+    proc.popen.send_signal(sig)
+    start = time.monotonic()
+    with pytest.raises(InterfaceError, match="left|stopped publishing on taskqp/pepper/state for 1.5 s"):
+        for _ in range(1000):
+            sensors = hold(interface, sensors, sensors.q)
+    assert time.monotonic() - start < 1.5 + 0.5
+    code = proc.popen.wait(10)
+    if sig == signal.SIGTERM:
+        assert code == 0 and "stopped after 6 cycles" in proc.output(), proc.output()
+
+
+def test_silence_without_a_liveliness_drop_times_out(spawn_robot: Spawn, connect: Connect) -> None:
+    proc = spawn_robot()
+    interface, sensors = connect(proc, timeout=0.5)
+    proc.popen.send_signal(signal.SIGSTOP)  # frozen, not gone: the link and the token stay up
+    try:
+        start = time.monotonic()
+        with pytest.raises(InterfaceError, match="stopped publishing on taskqp/pepper/state for 0.5 s"):
+            hold(interface, sensors, sensors.q)
+        assert time.monotonic() - start < 0.5 + 0.3
+    finally:
+        proc.popen.send_signal(signal.SIGCONT)
+
+
+def test_realtime_clock_and_watchdog(spawn_robot: Spawn, connect: Connect) -> None:
+    proc = spawn_robot("--realtime")
+    interface, sensors = connect(proc)
+    q0 = sensors.q.copy()
+    arrivals, seqs = [], []
+    for _ in range(40):
+        sensors = hold(interface, sensors, q0)
+        arrivals.append(time.monotonic())
+        seqs.append(sensors.seq)
+    assert not sensors.extra["holding"] and sensors.extra["watchdog_holds"] == 0
+    last = sensors.q.copy()
+    period = (arrivals[-1] - arrivals[0]) / (seqs[-1] - seqs[0])
+    assert abs(period - DT) < 0.002, f"mean period {period * 1e3:.2f} ms"
+    silent_until = time.monotonic() + 0.5  # > 25 cycles without a command
+    while time.monotonic() < silent_until:
+        sensors = interface.read()
+    assert sensors.extra["holding"] and sensors.extra["watchdog_holds"] > 5
+    np.testing.assert_allclose(sensors.q, last, atol=0.5 * DEG)  # held where it was
+    for _ in range(3):
+        sensors = hold(interface, sensors, q0)
+    assert not sensors.extra["holding"]
+
+
+def test_live_touch_from_the_cli(spawn_robot: Spawn, connect: Connect) -> None:
+    proc = spawn_robot("--realtime")
+    interface, sensors = connect(proc)
+    for _ in range(30):  # no command: the robot holds its start posture
+        sensors = interface.read()
+    before = sensors.q.copy()
+    taskqp = str(Path(sys.executable).with_name("taskqp"))
+    bad = subprocess.run(
+        [taskqp, "touch", "Nose", "--force", "0", "0", "1", "--duration", "1", "--port", str(proc.port)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert bad.returncode == 2 and bad.stderr.startswith("taskqp: error: unknown link 'Nose'"), bad.stderr
+    done = subprocess.run(
+        [
+            taskqp,
+            "touch",
+            "LForeArm",
+            "--force",
+            "10",
+            "0",
+            "0",
+            "--duration",
+            "1.0",
+            "--port",
+            str(proc.port),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert done.returncode == 0, done.stderr
+    for _ in range(25):
+        sensors = interface.read()
+    joint, sign = _largest_joint_torque(
+        "LForeArm", np.array([10.0, 0, 0]), dict(zip(JOINTS, before, strict=True))
+    )
+    i = JOINTS.index(joint)
+    assert sign * (sensors.q[i] - before[i]) > 1 * DEG
+
+
+def test_mismatched_controllers_are_refused_at_start(spawn_robot: Spawn, connect: Connect) -> None:
+    proc = spawn_robot()
+    with pytest.raises(
+        InterfaceError, match=r"joint order hash mismatch: robot has \['HeadYaw', 'HeadPitch'"
+    ):
+        connect(proc, joint_names=JOINTS[::-1])
+    with pytest.raises(InterfaceError, match="control period mismatch: robot 'pepper' runs at 0.012 s"):
+        connect(proc, timestep=0.005)
+    with pytest.raises(InterfaceError, match="no robot process answered on taskqp/ghost/info within 0.5 s"):
+        connect(proc, robot="ghost", connect_timeout=0.5)
+
+
+def test_info_reply_describes_the_robot(spawn_robot: Spawn) -> None:
+    proc = spawn_robot("--realtime")
+    session = open_session("controller", endpoint=proc.endpoint)
+    try:
+        info = query_info(session, p.Keys("pepper"), 10.0)
+        assert info is not None
+        assert (info.robot, info.joints, info.control_dt, info.clock) == ("pepper", JOINTS, DT, "realtime")
+        assert "LForeArm" in info.links and info.watchdog_cycles == 25
+        # truth flows only to those who subscribe
+        truths: list[bytes] = []
+        sub = session.declare_subscriber(
+            p.Keys("pepper").truth, lambda s: truths.append(s.payload.to_bytes())
+        )
+        time.sleep(0.3)
+        sub.undeclare()
+    finally:
+        session.close()
+    truth = p.decode_truth(p.JointLayout(JOINTS), p.JointLayout(info.links), truths[-1])
+    assert truth.q.shape == truth.tau.shape == (len(JOINTS),) and np.abs(truth.tau).max() > 0
+
+
+CONTROLLER_YAML = """\
+robot: pepper
+timestep: 0.012
+duration: 0.6
+interface: {{type: zenoh, endpoint: "{endpoint}", timeout: 2.0}}
+tasks:
+  - type: posture
+    target: {{HeadYaw: 0.3}}
+    stiffness: 10
+constraints:
+  - type: joint_limits
+"""
+
+
+def test_taskqp_run_drives_the_robot_process(spawn_robot: Spawn, tmp_path: Path) -> None:
+    pytest.importorskip("taskqp.controller")
+    proc = spawn_robot()
+    config = tmp_path / "pepper_zenoh.yaml"
+    config.write_text(CONTROLLER_YAML.format(endpoint=proc.endpoint))
+    taskqp = str(Path(sys.executable).with_name("taskqp"))
+    run = subprocess.run([taskqp, "run", str(config)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert "ran 50 steps" in run.stdout
+    # the robot answered every step and is waiting for the next command
+    assert proc.popen.poll() is None
+    assert proc.stop() == 0 and "stopped after 50 cycles" in proc.output(), proc.output()
+
+
+def test_a_taken_port_is_an_interface_error(spawn_robot: Spawn) -> None:
+    proc = spawn_robot()
+    deadline = time.monotonic() + 20
+    while "robot 'pepper'" not in proc.output() and time.monotonic() < deadline:
+        time.sleep(0.05)  # until the process listens
+    with pytest.raises(InterfaceError, match=f"cannot open a Zenoh session .*{proc.port}.*in use"):
+        open_session("robot", port=proc.port)
