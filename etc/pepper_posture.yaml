@@ -1,10 +1,10 @@
-# Pepper's left arm moves through a few postures while the right arm holds; kinematic (perfect) robot.
-# For the simulated robot over Zenoh see etc/pepper_posture_sim.yaml.
+# Pepper's left arm moves through a few postures: drives a running `taskqp sim pepper` over Zenoh
+# (loopback, tcp/127.0.0.1:7447). The same motion on the kinematic robot: etc/pepper_posture_kinematic.yaml.
 robot: pepper
 timestep: 0.012  # s, Pepper's DCM cycle
 duration: 6.0  # s
 integration: open_loop
-interface: {type: kinematic}
+interface: {type: zenoh}  # etc/zenoh/controller.json5 defaults: loopback, port 7447
 solver: {backend: proxsuite}
 tasks:
   - type: posture

@@ -72,6 +72,14 @@ def _cmd_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from taskqp.demo import run_demo
+
+    return run_demo(Path(args.out), seed=args.seed, record=args.record)
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     from taskqp.config import controller_schema
 
@@ -97,6 +105,13 @@ def build_parser() -> argparse.ArgumentParser:
     config = sub.add_parser("config", help="print a controller YAML with every default filled in")
     config.add_argument("config")
     config.set_defaults(func=_cmd_config)
+    demo = sub.add_parser(
+        "demo", help="simulated Pepper over Zenoh: a scripted motion, one touch, log and plot"
+    )
+    demo.add_argument("--out", default="out/demo", help="folder for the log and the plot (default out/demo)")
+    demo.add_argument("--seed", type=int, default=0, help="the robot's encoder noise seed")
+    demo.add_argument("--record", metavar="FILE.mp4", help="also record a video of the robot")
+    demo.set_defaults(func=_cmd_demo)
     add_sim_commands(sub)
     return parser
 

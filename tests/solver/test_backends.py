@@ -30,7 +30,7 @@ def pepper_controller(backend: str) -> Controller:
     return Controller(config, robot=robot("pepper"))
 
 
-@pytest.mark.parametrize("backend", ["daqp", "quadprog"])
+@pytest.mark.parametrize("backend", ["daqp", "qpsolvers:daqp", "quadprog"])
 def test_backends_give_the_same_motion(backend: str) -> None:
     reference, other = pepper_controller("proxsuite"), pepper_controller(backend)
     reference.start()
@@ -53,7 +53,7 @@ class Impossible(Constraint):
         return ConstraintRows(matrix=row, row_lower=np.array([1.0, -1e20]), row_upper=np.array([1e20, -1.0]))
 
 
-@pytest.mark.parametrize("backend", ["proxsuite", "daqp"])
+@pytest.mark.parametrize("backend", ["proxsuite", "daqp", "quadprog"])
 def test_infeasible_problem_raises_with_problem(backend: str) -> None:
     model = robot("panda")
     qp = TaskQP(

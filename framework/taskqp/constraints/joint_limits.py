@@ -54,43 +54,75 @@ class JointLimits(Constraint):
         self.a_max = lim.acceleration if config.acceleration else np.full(robot.nv, 1e3 * lim.acceleration)
         self.v_max = lim.velocity if config.velocity else np.full(robot.nv, np.inf)
         self.max_rows = robot.nv if config.torque else 0
-        # Both sides at once, row 0 toward the upper limit, row 1 toward the lower one.
-        self._xi = np.zeros((2, robot.nv))  # automatic ξ per side, 0 while outside the zone
+        # Both sides at once: row 0 toward the upper limit, row 1 toward the lower one. Every step
+        # works in these preallocated buffers: this runs each control cycle.
+        nv = robot.nv
+        self._sign = np.array([[1.0], [-1.0]])
         self._limits = np.stack([lim.upper, -lim.lower])
-        self.lower = np.zeros(robot.nv)
-        self.upper = np.zeros(robot.nv)
+        self._a = np.broadcast_to(self.a_max, (2, nv))
+        self._adt = self.a_max * timestep
+        self._adt2 = self._adt**2
+        self._two_a = 2.0 * self.a_max
+        self._inv_zone = 1.0 / (self.d_i - self.d_s)
+        self._xi = np.zeros((2, nv))  # automatic ξ per side, 0 while outside the zone
+        self._d, self._approach, self._hard, self._damped = (np.zeros((2, nv)) for _ in range(4))
+        self._inside = np.zeros((2, nv), dtype=bool)
+        self._lo, self._hi = np.zeros(nv), np.zeros(nv)
+        self.lower = np.zeros(nv)
+        self.upper = np.zeros(nv)
 
     def reset(self, state: RobotState) -> None:
         self._xi[:] = 0.0
 
-    def _damper(self, d: np.ndarray, approach: np.ndarray) -> np.ndarray:
-        """Largest allowed approach speed (rad/s) toward each limit at distance d; inf outside the zone."""
-        inside = d < self.d_i
-        span = (d - self.d_s) / (self.d_i - self.d_s)
+    def _damper(self, out: np.ndarray) -> None:
+        """Lower ``out`` (allowed approach speeds, rad/s) to the damper's inside the zone."""
+        d, inside = self._d, self._inside
+        span = (d - self.d_s) * self._inv_zone
         if self.cfg.damping > 0:
             xi = np.full_like(d, self.cfg.damping)
         else:
             xi = self._xi
             entering = inside & (xi == 0.0)
-            xi[entering] = automatic_damping(approach[entering], span[entering], self.cfg.damping_offset)
+            xi[entering] = automatic_damping(
+                self._approach[entering], span[entering], self.cfg.damping_offset
+            )
             xi[~inside] = 0.0
-        return np.where(inside, xi * span, np.inf)
+        np.minimum(out, np.where(inside, xi * span, np.inf), out=out)
 
     def update(self, state: RobotState) -> ConstraintRows:
-        dt, a = self.timestep, self.a_max
-        q, v = state.q, state.v
-        approach = np.stack([v, -v])  # rad/s toward each limit
-        d = np.maximum(self._limits - np.stack([q, -q]), 0.0)  # rad to each limit
+        d, approach, hard, damped = self._d, self._approach, self._hard, self._damped
+        np.multiply(self._sign, state.q, out=d)
+        np.subtract(self._limits, d, out=d)
+        np.maximum(d, 0.0, out=d)  # rad to each limit
+        np.multiply(self._sign, state.v, out=approach)  # rad/s toward each limit
         # Fastest viable approach speed after this step: braking at a_max still stops in time.
-        hard = np.minimum(self.v_max, -a * dt + np.sqrt((a * dt) ** 2 + 2 * a * d))
-        damped = np.minimum(self._damper(d, approach), hard)
-        # Bounds on the approach acceleration toward each limit, hard then damped.
-        hard_acc = np.clip((hard - approach) / dt, -a, a)
-        damped_acc = (damped - approach) / dt
-        hard_lo, hard_hi = -hard_acc[1], hard_acc[0]
-        hard_hi = np.maximum(hard_hi, hard_lo)  # from a non-viable start, brake as hard as allowed
-        np.clip(-damped_acc[1], hard_lo, hard_hi, out=self.lower)
-        np.clip(damped_acc[0], self.lower, hard_hi, out=self.upper)
+        np.multiply(d, self._two_a, out=hard)
+        hard += self._adt2
+        np.sqrt(hard, out=hard)
+        hard -= self._adt
+        np.minimum(hard, self.v_max, out=hard)
+        damped[:] = hard
+        np.less(d, self.d_i, out=self._inside)
+        if self._inside.any():
+            self._damper(damped)
+        else:
+            self._xi[:] = 0.0
+        # Approach accelerations toward each limit (rad/s²): hard ones clipped to ±a_max.
+        hard -= approach
+        hard /= self.timestep
+        np.minimum(hard, self._a, out=hard)
+        np.maximum(hard, -self._a, out=hard)
+        damped -= approach
+        damped /= self.timestep
+        lo, hi = self._lo, self._hi
+        np.negative(hard[1], out=lo)
+        np.maximum(hard[0], lo, out=hi)  # from a non-viable start, brake as hard as allowed
+        # The damper gives way where it would leave [lo, hi].
+        np.negative(damped[1], out=self.lower)
+        np.maximum(self.lower, lo, out=self.lower)
+        np.minimum(self.lower, hi, out=self.lower)
+        np.minimum(damped[0], hi, out=self.upper)
+        np.maximum(self.upper, self.lower, out=self.upper)
         if not self.cfg.torque:
             return ConstraintRows(self.lower, self.upper)
         h = state.nonlinear_effects()

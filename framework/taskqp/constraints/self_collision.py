@@ -21,6 +21,7 @@ import pinocchio as pin
 from pydantic import Field
 
 from taskqp.constraints.base import INFINITY, Constraint, ConstraintConfig, ConstraintRows, automatic_damping
+from taskqp.errors import ConfigError
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 
@@ -34,12 +35,16 @@ class SelfCollisionConfig(ConstraintConfig):
     damping_offset: Annotated[float, Field(ge=0)] = 0.1  # m/s added to automatic ξ (mc_rtc default)
 
 
-def _distance_wrench(normal: np.ndarray, point: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """w with wᵀ J = nᵀ J_point for a LOCAL_WORLD_ALIGNED joint Jacobian J taken at ``origin``:
-    v_point = v + ω × r, so nᵀ v_point = nᵀ v + (r × n)ᵀ ω, with r = point − origin."""
-    n0, n1, n2 = normal
-    r0, r1, r2 = point - origin
-    return np.array([n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0])
+def _wrenches(normal: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Rows [n, p × n] for k normals and points (k, 3) → (k, 6); np.cross costs ~15 µs here."""
+    out = np.empty((normal.shape[0], 6))
+    out[:, :3] = normal
+    nx, ny, nz = normal.T
+    px, py, pz = point.T
+    out[:, 3] = py * nz - pz * ny
+    out[:, 4] = pz * nx - px * nz
+    out[:, 5] = px * ny - py * nx
+    return out
 
 
 class SelfCollision(Constraint):
@@ -62,43 +67,29 @@ class SelfCollision(Constraint):
             ]
         )
         if np.any(self.d_s >= self.d_i):
-            from taskqp.errors import ConfigError
-
             raise ConfigError("safety_distance must be below interaction_distance", loc=("safety_distance",))
         cp = geom.collisionPairs
-        self._joints = [
-            (
-                geom.geometryObjects[cp[p.geometry_pair_index].first].parentJoint,
-                geom.geometryObjects[cp[p.geometry_pair_index].second].parentJoint,
-            )
-            for p in self.pairs
-        ]
+        model = robot.model
+        # Columns of the WORLD joint Jacobian (pinocchio's data.J) that move each pair's bodies.
+        support = np.zeros((model.njoints, robot.nv))
+        for j in range(1, model.njoints):
+            for k in model.supports[j][1:]:
+                support[j, model.joints[k].idx_v] = 1.0
+        first = [geom.geometryObjects[cp[p.geometry_pair_index].first].parentJoint for p in self.pairs]
+        second = [geom.geometryObjects[cp[p.geometry_pair_index].second].parentJoint for p in self.pairs]
+        self._support1 = support[first]  # (pairs, nv)
+        self._support2 = support[second]
         self.distances = np.full(n, np.inf)  # m, last computed, for logs and tests
         self._xi = np.zeros(n)
         self._results: list[coal.DistanceResult] = []
         self._results_of: object = None
-        self._matrix = np.zeros((n, robot.nv))
-        self._lower = np.zeros(n)
         self._upper = np.full(n, INFINITY)
 
     def reset(self, state: RobotState) -> None:
         self._xi[:] = 0.0
 
-    def _distance_jacobian(self, state: RobotState, k: int, result: coal.DistanceResult) -> np.ndarray:
-        """J_d (nv,) with ḋ = J_d q̇ for pair k, from its witness points and normal."""
-        normal = np.asarray(result.normal)
-        row = np.zeros(self.robot.nv)
-        for joint, point, sign in (
-            (self._joints[k][1], result.getNearestPoint2(), 1.0),
-            (self._joints[k][0], result.getNearestPoint1(), -1.0),
-        ):
-            if joint == 0:  # the fixed base does not move
-                continue
-            wrench = _distance_wrench(normal, np.asarray(point), state.data.oMi[joint].translation)
-            row += sign * (wrench @ state.joint_jacobian(joint))
-        return row
-
     def update(self, state: RobotState) -> ConstraintRows:
+        """Rows for the pairs within their interaction distance, vectorised over pairs."""
         geom, gdata = state.geometry()
         pin.computeDistances(geom, gdata)
         if self._results_of is not gdata:  # wrapping each result costs µs: keep the wrappers
@@ -107,21 +98,28 @@ class SelfCollision(Constraint):
         self.distances[:] = [r.min_distance for r in self._results]
         inside = self.distances < self.d_i
         self._xi[~inside] = 0.0
-        rows = 0
-        for k in np.flatnonzero(inside):
-            d = self.distances[k]
-            jd = self._distance_jacobian(state, int(k), self._results[k])
-            d_dot = float(jd @ state.v)
-            span = (d - self.d_s[k]) / (self.d_i[k] - self.d_s[k])
-            if self.cfg.damping > 0:
-                xi = self.cfg.damping
-            else:
-                if self._xi[k] == 0.0:
-                    self._xi[k] = automatic_damping(np.array(-d_dot), np.array(span), self.cfg.damping_offset)
-                xi = self._xi[k]
-            self._matrix[rows] = jd
-            self._lower[rows] = (-xi * span - d_dot) / self.timestep
-            rows += 1
-        return ConstraintRows(
-            matrix=self._matrix[:rows], row_lower=self._lower[:rows], row_upper=self._upper[:rows]
-        )
+        active = np.flatnonzero(inside)
+        if active.size == 0:
+            return ConstraintRows(
+                matrix=np.zeros((0, self.robot.nv)), row_lower=np.zeros(0), row_upper=np.zeros(0)
+            )
+        results = [self._results[k] for k in active]
+        normal = np.array([r.normal for r in results])  # (k, 3), from body 1 to body 2
+        p1 = np.array([r.getNearestPoint1() for r in results])  # (k, 3), world
+        p2 = np.array([r.getNearestPoint2() for r in results])
+        # With a WORLD spatial Jacobian (v₀, ω): v_p = v₀ + ω × p, so nᵀ v_p = [n, p × n]ᵀ (v₀, ω).
+        J = state.data.J
+        jd = (_wrenches(normal, p2) @ J) * self._support2[active]
+        jd -= (_wrenches(normal, p1) @ J) * self._support1[active]
+        d_dot = jd @ state.v  # m/s
+        d_s, d_i = self.d_s[active], self.d_i[active]
+        span = (self.distances[active] - d_s) / (d_i - d_s)
+        if self.cfg.damping > 0:
+            xi = np.full(active.size, self.cfg.damping)
+        else:
+            xi = self._xi[active]
+            entering = xi == 0.0
+            xi[entering] = automatic_damping(-d_dot[entering], span[entering], self.cfg.damping_offset)
+            self._xi[active] = xi
+        lower = (-xi * span - d_dot) / self.timestep
+        return ConstraintRows(matrix=jd, row_lower=lower, row_upper=self._upper[: active.size])

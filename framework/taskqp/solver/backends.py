@@ -3,7 +3,9 @@
 * ``proxsuite`` (default): one persistent ``proxsuite.proxqp.dense.QP`` created at start, updated
   and warm-started every step (a kept object: ~30 µs for 7 variables, against ~130 µs when
   ``qpsolvers.solve_qp`` re-creates it every call).
-* any other name: that qpsolvers backend (``daqp``, ``quadprog``, ``osqp``, ...).
+* ``daqp``: DAQP's own dual active-set solver called directly (bounds as simple bounds, no
+  conversion), warm-started from the previous active set; the fastest on small dense problems.
+* any other name: that qpsolvers backend (``quadprog``, ``osqp``, ``qpsolvers:daqp``, ...).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ class SolverConfig(BaseModel):
 
     backend: str = "proxsuite"
     regularization: float = Field(1e-6, ge=0)  # added to H's diagonal: keeps it positive definite
-    eps_abs: float = Field(1e-9, gt=0)  # absolute tolerance where the backend takes one
+    eps_abs: float = Field(1e-8, gt=0)  # absolute tolerance (proxsuite's eps_abs, daqp's primal_tol)
     max_iterations: int = Field(1000, gt=0)
 
 
@@ -45,6 +47,7 @@ class ProxsuiteBackend(Backend):
         import proxsuite
 
         self._proxsuite = proxsuite
+        self._solved = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         self._qp: Any = None
         self._warm = False
 
@@ -87,9 +90,47 @@ class ProxsuiteBackend(Backend):
             )
         self._qp.solve()
         info = self._qp.results.info
-        status = info.status
-        ok = status == px.proxqp.QPSolverOutput.PROXQP_SOLVED
-        return SolverResult(self._qp.results.x.copy(), ok, str(status).rsplit(".", 1)[-1], int(info.iter))
+        ok = info.status == self._solved
+        return SolverResult(self._qp.results.x, ok, "solved" if ok else info.status.name, int(info.iter))
+
+
+class DaqpBackend(Backend):
+    """DAQP called directly: simple bounds first, then the rows; warm-started from the last active set."""
+
+    _SOLVED = (1, 2)  # optimal; optimal with soft constraints violated (none here)
+
+    def __init__(self, config: SolverConfig, n: int, m: int) -> None:
+        super().__init__(config, n, m)
+        import daqp
+
+        self._solve = daqp.solve
+        self._upper = np.zeros(n + m)
+        self._lower = np.zeros(n + m)
+        self._sense = np.zeros(n + m, dtype=np.int32)
+
+    def solve(self, problem: QPProblem) -> SolverResult:
+        n = self.n
+        self._upper[:n], self._upper[n:] = problem.upper, problem.row_upper
+        self._lower[:n], self._lower[n:] = problem.lower, problem.row_lower
+        x, _, flag, info = self._solve(
+            problem.H,
+            problem.g,
+            problem.C,
+            self._upper,
+            self._lower,
+            self._sense,
+            primal_tol=self.config.eps_abs,
+            iter_limit=self.config.max_iterations,
+        )
+        ok = flag in self._SOLVED
+        self._sense[:] = 0
+        if ok:  # the active set is the next step's starting guess: sense 1 = active upper, 3 = active lower
+            lam = info["lam"]
+            self._sense[lam > 0] = 1
+            self._sense[lam < 0] = 3
+        return SolverResult(
+            np.asarray(x), ok, "solved" if ok else f"daqp exit flag {flag}", int(info["iterations"])
+        )
 
 
 class QpsolversBackend(Backend):
@@ -99,10 +140,11 @@ class QpsolversBackend(Backend):
         super().__init__(config, n, m)
         import qpsolvers
 
-        if config.backend not in qpsolvers.available_solvers:
+        self.solver = config.backend.removeprefix("qpsolvers:")
+        if self.solver not in qpsolvers.available_solvers:
             raise ConfigError(
-                f"unknown QP backend {config.backend!r} (available: proxsuite, "
-                f"{', '.join(sorted(qpsolvers.available_solvers))})",
+                f"unknown QP backend {config.backend!r} (available: {', '.join(NATIVE)}, and through "
+                f"qpsolvers: {', '.join(sorted(qpsolvers.available_solvers))})",
                 loc=("solver", "backend"),
             )
         self._solve_qp = qpsolvers.solve_qp
@@ -121,7 +163,7 @@ class QpsolversBackend(Backend):
                 h if has_rows else None,
                 lb=problem.lower,
                 ub=problem.upper,
-                solver=self.config.backend,
+                solver=self.solver,
             )
         except Exception as exc:  # backends raise their own types; report them uniformly
             return SolverResult(np.zeros(self.n), False, f"error: {exc}")
@@ -130,7 +172,9 @@ class QpsolversBackend(Backend):
         return SolverResult(np.asarray(x, dtype=float), True, "solved")
 
 
+NATIVE: dict[str, type[Backend]] = {"proxsuite": ProxsuiteBackend, "daqp": DaqpBackend}
+
+
 def make_backend(config: SolverConfig, n: int, m: int) -> Backend:
-    if config.backend in ("proxsuite", "proxqp-persistent"):
-        return ProxsuiteBackend(config, n, m)
-    return QpsolversBackend(config, n, m)
+    """The backend named in ``config``: a native one, else that qpsolvers solver."""
+    return NATIVE.get(config.backend, QpsolversBackend)(config, n, m)

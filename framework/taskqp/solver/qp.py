@@ -27,10 +27,10 @@ class TaskQP:
         rows = sum(t.dim for t in self.tasks)
         self._A = np.zeros((rows, nv))
         self._b = np.zeros(rows)
-        self._task_slices = []
         start = 0
-        for task in self.tasks:
-            self._task_slices.append(slice(start, start + task.dim))
+        for task in self.tasks:  # tasks write their rows straight into the stacked arrays (views)
+            task.A = self._A[start : start + task.dim]
+            task.b = self._b[start : start + task.dim]
             start += task.dim
         self._row_slices = []
         start = 0
@@ -45,10 +45,8 @@ class TaskQP:
 
     def build(self, state: RobotState) -> QPProblem:
         """Update every task and constraint at ``state`` and fill the problem buffers."""
-        for task, rows in zip(self.tasks, self._task_slices, strict=True):
+        for task in self.tasks:
             task.update(state)
-            self._A[rows] = task.A
-            self._b[rows] = task.b
         p = self.problem
         np.matmul(self._A.T, self._A, out=p.H)
         p.H += self._reg

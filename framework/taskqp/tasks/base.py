@@ -104,14 +104,16 @@ class Task(ABC):
         self.compute(state)
         if self.selection is not None:
             self.jacobian[:, ~self.selection] = 0.0
-        np.subtract(self.jacobian @ state.v, self.ref_velocity, out=self.error_velocity)
+        np.matmul(self.jacobian, state.v, out=self.error_velocity)
+        self.error_velocity -= self.ref_velocity
         a = self.desired_acceleration
         np.multiply(self.error, -self.stiffness, out=a)
         a -= self.damping * self.error_velocity
         a += self.ref_acceleration
         scale = math.sqrt(self.weight) * self.dim_weight
         np.multiply(self.jacobian, scale[:, None], out=self.A)
-        np.multiply(a - self.jdot_qdot, scale, out=self.b)
+        np.subtract(a, self.jdot_qdot, out=self.b)
+        self.b *= scale
 
     def error_norm(self) -> float:
         return float(np.linalg.norm(self.error))

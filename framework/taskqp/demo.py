@@ -1,0 +1,152 @@
+"""``taskqp demo``: the simulated Pepper as a child process, a scripted motion, one touch, a log and a plot.
+
+The robot process runs in lockstep on a free loopback port; the controller talks to it over Zenoh
+exactly as to hardware. Whatever happens (end, error, Ctrl+C, SIGTERM), the child is stopped and
+waited for before the demo returns.
+"""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import FrameType
+
+import numpy as np
+
+from taskqp.config import load_controller_config
+from taskqp.controller import Controller
+from taskqp.errors import InterfaceError
+from taskqp.sim.cli import etc_dir
+from taskqp.sim.scenario import Scenario
+
+DEG = 180.0 / np.pi
+ARM = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def start_robot_process(port: int, scenario: Path, seed: int, record: str | None) -> subprocess.Popen[bytes]:
+    """``taskqp sim pepper --lockstep`` in its own process group (a terminal's Ctrl+C reaches us, not it)."""
+    command = [
+        sys.executable,
+        "-m",
+        "taskqp.cli",
+        "sim",
+        "pepper",
+        "--lockstep",
+        "--port",
+        str(port),
+        "--seed",
+        str(seed),
+        "--scenario",
+        str(scenario),
+    ]
+    if record:
+        command += ["--record", record]
+    return subprocess.Popen(command, start_new_session=True)
+
+
+def stop_robot_process(process: subprocess.Popen[bytes], grace: float = 5.0) -> None:
+    """SIGTERM, then SIGKILL after ``grace`` s; always reaped."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGTERM)
+        try:
+            process.wait(grace)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def plot(log: Path, figure: Path, touch: tuple[float, float]) -> dict[str, float]:
+    """q_d, q and ε = q_d − q of the left arm; returns the figures the demo prints."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(log)
+    t = np.asarray(table["t"])
+    fig, axes = plt.subplots(len(ARM), 2, figsize=(11, 8), sharex=True)
+    summary = {}
+    in_touch = (t >= touch[0]) & (t <= touch[1])
+    for row, joint in enumerate(ARM):
+        q_d = np.asarray(table[f"q_d.{joint}"]) * DEG
+        q = np.asarray(table[f"q.{joint}"]) * DEG
+        error = q_d - q
+        axes[row, 0].plot(t, q_d, label="q_d (command)")
+        axes[row, 0].plot(t, q, label="q (encoder)", alpha=0.8)
+        axes[row, 0].set_ylabel(f"{joint} [°]")
+        axes[row, 1].plot(t, error, color="tab:red")
+        axes[row, 1].set_ylabel("ε = q_d − q [°]")
+        for ax in axes[row]:
+            ax.axvspan(*touch, color="tab:orange", alpha=0.15)
+            ax.grid(alpha=0.3)
+        free = ~in_touch & (t > 0.5)
+        summary[f"{joint} free |ε| p95 [°]"] = float(np.percentile(np.abs(error[free]), 95))
+        summary[f"{joint} touch |ε| max [°]"] = (
+            float(np.max(np.abs(error[in_touch]))) if in_touch.any() else 0.0
+        )
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    fig.suptitle("taskqp demo: Pepper's left arm on the simulated robot; orange: a 10 N push on the forearm")
+    fig.tight_layout()
+    figure.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(figure, dpi=110)
+    plt.close(fig)
+    return summary
+
+
+def run_demo(out: Path, seed: int = 0, record: str | None = None) -> int:
+    etc = etc_dir()
+    config, file = load_controller_config(etc / "demo.yaml")
+    scenario_path = etc / "scenarios" / "demo_touch.yaml"
+    touch = Scenario.load(scenario_path).touches[0]
+    port = free_port()
+    config = config.model_copy(
+        update={"interface": {**config.interface, "endpoint": f"tcp/127.0.0.1:{port}"}}
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "demo.parquet"
+    stop = {"requested": False}
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        stop["requested"] = True
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    robot = start_robot_process(port, scenario_path, seed, record)
+    started = time.perf_counter()
+    try:
+        controller = Controller(config, file=file, log_path=str(log))
+        steps = controller.run(should_stop=lambda: stop["requested"] or robot.poll() is not None)
+    except InterfaceError:
+        if robot.poll() is not None:
+            raise InterfaceError(f"the robot process exited with code {robot.returncode}") from None
+        raise
+    finally:
+        stop_robot_process(robot)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if stop["requested"]:
+        print("taskqp demo: interrupted; robot process stopped", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - started
+    figure = out / "demo.png"
+    summary = plot(log, figure, (touch.onset, touch.onset + touch.duration))
+    print(
+        f"ran {steps} cycles ({steps * controller.dt:.1f} s of robot time) in {wall:.1f} s; "
+        f"solver failures: {controller.solver_failures}"
+    )
+    for key, value in summary.items():
+        print(f"  {key:32s} {value:6.2f}")
+    print(f"log: {log}\nplot: {figure}" + (f"\nvideo: {record}" if record else ""))
+    return 0
