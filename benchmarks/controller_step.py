@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from taskqp.config import ControllerConfig
 from taskqp.controller import STAGES, Controller
+from taskqp.solver.backends import proxsuite_data
 
 
 def stats(samples: list[float] | np.ndarray) -> str:
@@ -68,17 +69,7 @@ def main() -> None:
     import proxsuite
 
     qp = proxsuite.proxqp.dense.QP(nv, 0, problem.m, True)
-    qp.init(
-        problem.H,
-        problem.g,
-        None,
-        None,
-        problem.C,
-        problem.row_lower,
-        problem.row_upper,
-        problem.lower,
-        problem.upper,
-    )
+    qp.init(*proxsuite_data(problem))
     fid = model.getFrameId("l_wrist")
     floor = []
     for _ in range(args.steps):
@@ -91,17 +82,7 @@ def main() -> None:
         pin.updateGeometryPlacements(model, data, geom, gdata)
         pin.computeDistances(geom, gdata)
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        qp.update(
-            problem.H,
-            problem.g,
-            None,
-            None,
-            problem.C,
-            problem.row_lower,
-            problem.row_upper,
-            problem.lower,
-            problem.upper,
-        )
+        qp.update(*proxsuite_data(problem))
         qp.solve()
         pin.rnea(model, data, q, v, a)
         floor.append((time.perf_counter_ns() - t0) * 1e-3)

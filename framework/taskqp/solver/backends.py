@@ -39,6 +39,21 @@ class Backend(ABC):
     def solve(self, problem: QPProblem) -> SolverResult: ...
 
 
+def proxsuite_data(problem: QPProblem) -> tuple[Any, ...]:
+    """Arguments of proxsuite's dense ``init``/``update``: H, g, no equalities, rows, then the box."""
+    return (
+        problem.H,
+        problem.g,
+        None,
+        None,
+        problem.C,
+        problem.row_lower,
+        problem.row_upper,
+        problem.lower,
+        problem.upper,
+    )
+
+
 class ProxsuiteBackend(Backend):
     """Persistent dense proxQP with box constraints, warm-started from the previous solution."""
 
@@ -58,17 +73,7 @@ class ProxsuiteBackend(Backend):
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.config.max_iterations
         qp.settings.verbose = False
-        qp.init(
-            problem.H,
-            problem.g,
-            None,
-            None,
-            problem.C,
-            problem.row_lower,
-            problem.row_upper,
-            problem.lower,
-            problem.upper,
-        )
+        qp.init(*proxsuite_data(problem))
         self._qp = qp
 
     def solve(self, problem: QPProblem) -> SolverResult:
@@ -77,17 +82,7 @@ class ProxsuiteBackend(Backend):
             self._create(problem)
         else:
             self._qp.settings.initial_guess = px.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self._qp.update(
-                problem.H,
-                problem.g,
-                None,
-                None,
-                problem.C,
-                problem.row_lower,
-                problem.row_upper,
-                problem.lower,
-                problem.upper,
-            )
+            self._qp.update(*proxsuite_data(problem))
         self._qp.solve()
         info = self._qp.results.info
         ok = info.status == self._solved
