@@ -61,7 +61,7 @@ class PostureSequence(Plugin):
             self._next += 1
         if self.cfg.loop and self._next == len(self._waypoints):
             period = self.cfg.period or self._waypoints[-1].at
-            if t >= period:
+            if t + 1e-9 >= period:  # the same rounding allowance as the waypoint times
                 self._next = 0
                 self._t0 = ctrl.time
 

@@ -27,8 +27,7 @@ def test_registered_by_entry_point() -> None:
     "params",
     [
         {"frame": "l_wrist", "relative_to": "r_wrist"},
-        # No "offset": check_task needs e = 0 after reset(), i.e. the offset taken at start.
-        {"frame": "r_gripper", "relative_to": "l_gripper", "weight": 2.0},
+        {"frame": "r_gripper", "relative_to": "l_gripper", "weight": 2.0, "offset": [0.0, -0.3, 0.0]},
         {"frame": "l_wrist", "relative_to": "Head", "stiffness": 9, "damping": 1, "dim_weight": [1, 2, 2]},
     ],
 )
