@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import struct
 
@@ -151,9 +152,9 @@ def test_wrong_version_is_refused_with_both_numbers(layout: p.JointLayout) -> No
 
 def test_other_joint_order_is_refused(layout: p.JointLayout) -> None:
     other = p.JointLayout([JOINTS[1], JOINTS[0], *JOINTS[2:]])
-    with pytest.raises(InterfaceError, match="joint order hash mismatch: 0x[0-9a-f]{8} received") as err:
+    with pytest.raises(InterfaceError, match=r"joint order hash mismatch: 0x[0-9a-f]{8} received") as err:
         p.decode_command(layout, p.encode_command(other, _command()))
-    assert err.value.seq == 41  # type: ignore[attr-defined]
+    assert err.value.seq == 41
 
 
 def test_other_joint_count_is_refused(layout: p.JointLayout) -> None:
@@ -205,10 +206,8 @@ def test_random_bytes_raise_interface_error_never_crash(layout: p.JointLayout) -
         blobs.append(bytes(corrupted))
         for blob in blobs:
             for decode in decoders:
-                try:
+                with contextlib.suppress(InterfaceError):
                     decode(blob)
-                except InterfaceError:
-                    pass
 
 
 def _info() -> p.Info:
@@ -229,7 +228,7 @@ def test_info_round_trip_and_checks(layout: p.JointLayout) -> None:
     info.check(layout, 0.012)
     with pytest.raises(InterfaceError, match=r"joint order hash mismatch: robot has \['HeadYaw'"):
         info.check(p.JointLayout(JOINTS[::-1]))
-    with pytest.raises(InterfaceError, match="control period mismatch: robot 'pepper' runs at 0.012 s"):
+    with pytest.raises(InterfaceError, match=r"control period mismatch: robot 'pepper' runs at 0\.012 s"):
         info.check(layout, 0.005)
 
 

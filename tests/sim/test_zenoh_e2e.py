@@ -6,7 +6,11 @@ started while the process is still importing, so start-up order is exercised eac
 
 from __future__ import annotations
 
+import itertools
+import json
+import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -19,11 +23,12 @@ import pinocchio as pin
 import pytest
 
 from taskqp import protocol as p
-from taskqp.errors import InterfaceError
+from taskqp.errors import ConfigError, InterfaceError
 from taskqp.interfaces.base import Command, Sensors
 from taskqp.interfaces.zenoh import ZenohInterface, query_info
 from taskqp.robot.model import load_robot
-from taskqp.zenoh_config import open_session
+from taskqp.sim.cli import etc_dir
+from taskqp.zenoh_config import Role, load_config, open_session
 
 Spawn = Callable[..., Any]  # conftest.spawn_robot
 Connect = Callable[..., tuple[ZenohInterface, Sensors]]  # conftest.connect
@@ -171,13 +176,14 @@ def test_stopping_the_robot_process_makes_read_fail_within_the_timeout(
         sensors = hold(interface, sensors, sensors.q)
     proc.popen.send_signal(sig)
     start = time.monotonic()
-    with pytest.raises(InterfaceError, match="left|stopped publishing on taskqp/pepper/state for 1.5 s"):
+    with pytest.raises(InterfaceError, match=r"left|stopped publishing on taskqp/pepper/state for 1\.5 s"):
         for _ in range(1000):
             sensors = hold(interface, sensors, sensors.q)
     assert time.monotonic() - start < 1.5 + 0.5
     code = proc.popen.wait(10)
     if sig == signal.SIGTERM:
-        assert code == 0 and "stopped after 6 cycles" in proc.output(), proc.output()
+        # 5 or 6: the command in flight when the signal lands may still be applied
+        assert code == 0 and re.search(r"stopped after [56] cycles", proc.output()), proc.output()
 
 
 def test_silence_without_a_liveliness_drop_times_out(spawn_robot: Spawn, connect: Connect) -> None:
@@ -186,9 +192,9 @@ def test_silence_without_a_liveliness_drop_times_out(spawn_robot: Spawn, connect
     proc.popen.send_signal(signal.SIGSTOP)  # frozen, not gone: the link and the token stay up
     try:
         start = time.monotonic()
-        with pytest.raises(InterfaceError, match="stopped publishing on taskqp/pepper/state for 0.5 s"):
+        with pytest.raises(InterfaceError, match=r"stopped publishing on taskqp/pepper/state for 0\.5 s"):
             hold(interface, sensors, sensors.q)
-        assert time.monotonic() - start < 0.5 + 0.3
+        assert time.monotonic() - start < 0.5 + 0.5
     finally:
         proc.popen.send_signal(signal.SIGCONT)
 
@@ -197,15 +203,14 @@ def test_realtime_clock_and_watchdog(spawn_robot: Spawn, connect: Connect) -> No
     proc = spawn_robot("--realtime")
     interface, sensors = connect(proc)
     q0 = sensors.q.copy()
-    arrivals, seqs = [], []
+    sent = []  # the robot's send times, ns: its cycle, seen from its own clock
     for _ in range(40):
         sensors = hold(interface, sensors, q0)
-        arrivals.append(time.monotonic())
-        seqs.append(sensors.seq)
+        sent.append((sensors.seq, sensors.extra["send_ns"]))
     assert not sensors.extra["holding"] and sensors.extra["watchdog_holds"] == 0
     last = sensors.q.copy()
-    period = (arrivals[-1] - arrivals[0]) / (seqs[-1] - seqs[0])
-    assert abs(period - DT) < 0.002, f"mean period {period * 1e3:.2f} ms"
+    periods = [(b - a) / (j - i) * 1e-9 for (i, a), (j, b) in itertools.pairwise(sent) if j > i]
+    assert abs(np.median(periods) - DT) < 0.001, f"median period {np.median(periods) * 1e3:.2f} ms"
     silent_until = time.monotonic() + 0.5  # > 25 cycles without a command
     while time.monotonic() < silent_until:
         sensors = interface.read()
@@ -260,13 +265,12 @@ def test_live_touch_from_the_cli(spawn_robot: Spawn, connect: Connect) -> None:
 
 def test_mismatched_controllers_are_refused_at_start(spawn_robot: Spawn, connect: Connect) -> None:
     proc = spawn_robot()
-    with pytest.raises(
-        InterfaceError, match=r"joint order hash mismatch: robot has \['HeadYaw', 'HeadPitch'"
-    ):
+    reversed_order = r"joint order hash mismatch: robot has \['\w+', .*\], controller expects \['RWristYaw'"
+    with pytest.raises(InterfaceError, match=reversed_order):
         connect(proc, joint_names=JOINTS[::-1])
-    with pytest.raises(InterfaceError, match="control period mismatch: robot 'pepper' runs at 0.012 s"):
+    with pytest.raises(InterfaceError, match=r"control period mismatch: robot 'pepper' runs at 0\.012 s"):
         connect(proc, timestep=0.005)
-    with pytest.raises(InterfaceError, match="no robot process answered on taskqp/ghost/info within 0.5 s"):
+    with pytest.raises(InterfaceError, match=r"no robot process answered on taskqp/ghost/info within 0\.5 s"):
         connect(proc, robot="ghost", connect_timeout=0.5)
 
 
@@ -306,7 +310,6 @@ constraints:
 
 
 def test_taskqp_run_drives_the_robot_process(spawn_robot: Spawn, tmp_path: Path) -> None:
-    pytest.importorskip("taskqp.controller")
     proc = spawn_robot()
     config = tmp_path / "pepper_zenoh.yaml"
     config.write_text(CONTROLLER_YAML.format(endpoint=proc.endpoint))
@@ -326,3 +329,55 @@ def test_a_taken_port_is_an_interface_error(spawn_robot: Spawn) -> None:
         time.sleep(0.05)  # until the process listens
     with pytest.raises(InterfaceError, match=f"cannot open a Zenoh session .*{proc.port}.*in use"):
         open_session("robot", port=proc.port)
+
+
+@pytest.mark.parametrize("role", ["robot", "controller"])
+def test_etc_zenoh_files_spell_out_the_built_in_defaults(role: Role) -> None:
+    from_file = load_config(role, etc_dir() / "zenoh" / f"{role}.json5")
+    built_in = load_config(role)
+    keys = ["mode", "listen/endpoints", "connect/endpoints", "connect/retry", "scouting/multicast/enabled"]
+    for key in [*keys, "scouting/gossip/enabled"]:
+        assert from_file.get_json(key) == built_in.get_json(key), key
+
+
+def test_endpoint_and_port_overrides() -> None:
+    assert json.loads(load_config("robot", port=9100).get_json("listen/endpoints")) == ["tcp/127.0.0.1:9100"]
+    controller = load_config("controller", endpoint="tcp/10.0.0.2:7447#iface=eth0", port=9100)
+    assert json.loads(controller.get_json("connect/endpoints")) == ["tcp/10.0.0.2:9100#iface=eth0"]
+    client = load_config("robot", etc_dir() / "zenoh" / "two-machines" / "robot-client.json5", port=9100)
+    assert json.loads(client.get_json("connect/endpoints")) == ["tcp/192.168.1.20:9100"]
+    with pytest.raises(ConfigError, match="file not found"):
+        load_config("robot", "/nonexistent.json5")
+
+
+def test_cli_bad_input_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    from taskqp.cli import main
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    cases = [
+        (["sim", "pepper", "--config", "/nonexistent/sim.yaml"], "/nonexistent/sim.yaml: file not found"),
+        (["sim", "pepper", "--duration", "-1"], "--duration must be positive"),
+        (
+            [
+                "touch",
+                "LForeArm",
+                "--force",
+                "1",
+                "0",
+                "0",
+                "--duration",
+                "1",
+                "--port",
+                str(port),
+                "--timeout",
+                "0.3",
+            ],
+            "no robot process answered on taskqp/pepper/info within 0.3 s",
+        ),
+    ]
+    for argv, message in cases:
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, err

@@ -9,6 +9,7 @@ liveliness token disappears, so a stopped robot process never hangs the controll
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from typing import Annotated, Any, Literal
@@ -134,10 +135,8 @@ class ZenohInterface(RobotInterface):
         """Wake a blocked recv() with an empty state sample that never leaves this session."""
         session = self._session
         if session is not None:
-            try:
+            with contextlib.suppress(zenoh.ZError):  # closing
                 session.put(self.keys.state, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
-            except zenoh.ZError:
-                pass  # closing
 
     def _wake(self) -> None:
         while not self._closed.wait(self._tick):
@@ -190,3 +189,4 @@ class ZenohInterface(RobotInterface):
                 self._skipped += 1
                 newer.extra["skipped"] = self._skipped
                 sensors = newer
+        return sensors

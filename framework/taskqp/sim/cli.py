@@ -57,7 +57,12 @@ def add_commands(subparsers: Any) -> None:
     sim.add_argument("--scenario", help="scripted touches (YAML, see etc/scenarios/)")
     sim.add_argument("--zenoh-config", help="Zenoh JSON5 file (default: loopback, etc/zenoh/robot.json5)")
     sim.add_argument("--port", type=int, help="listen on this port instead of the config's")
-    sim.add_argument("--record", metavar="FILE.mp4", help="record a video (frames every few cycles)")
+    sim.add_argument(
+        "--record",
+        metavar="FILE.mp4",
+        help="record a video, a frame every 4 cycles (~50 ms each: slows lockstep, overruns "
+        "realtime); headless machines need MUJOCO_GL=egl",
+    )
     sim.add_argument("--seed", type=int, default=0, help="encoder noise seed (default 0)")
     sim.add_argument("--duration", type=float, help="s of robot time, then exit")
     sim.add_argument("--max-cycles", type=int, help="control cycles, then exit")
@@ -121,8 +126,9 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 def _recorder(robot: Any, path: str) -> Any:
     from taskqp.sim.video import Recorder
 
+    every = 4
     try:
-        return Recorder(robot.mj_model, robot.mj_data, path)
+        return Recorder(robot.mj_model, robot.mj_data, path, every=every, fps=1 / (every * robot.control_dt))
     except TaskqpError as exc:  # e.g. no OpenGL here: the run is still worth doing
         print(f"taskqp sim: not recording: {exc}", file=sys.stderr, flush=True)
         return None

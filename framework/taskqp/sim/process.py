@@ -22,6 +22,7 @@ Run it with ``taskqp sim ROBOT`` (or ``python -m taskqp.sim.process ROBOT``).
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import signal
 import sys
@@ -30,13 +31,12 @@ import time
 from collections import deque
 from dataclasses import dataclass
 from types import FrameType
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 import zenoh
 
 from taskqp import protocol as p
-from taskqp.errors import TaskqpError
 from taskqp.sim.robot import SimRobot
 
 Clock = Literal["lockstep", "realtime"]
@@ -45,7 +45,8 @@ _SPIN_S = 0.0005  # realtime: sleep until this close to the tick, then spin (sle
 
 
 class FrameSink(Protocol):
-    """What the process needs of a video recorder."""
+    """What the process needs of a video recorder (:class:`taskqp.sim.video.Recorder`): ``capture`` is
+    called once per cycle and keeps the frames it wants."""
 
     def capture(self) -> None: ...
 
@@ -58,7 +59,6 @@ class ProcessOptions:
     max_cycles: int | None = None  # stop after this many control cycles
     duration: float | None = None  # s of robot time; stop when reached
     idle_period: float = 0.1  # s, lockstep: republish the unanswered state this often
-    record_every: int = 4  # cycles between video frames
 
 
 class _CommandGate:
@@ -122,6 +122,7 @@ class RobotProcess:
         self._stop = threading.Event()
         self._finished = threading.Event()
         self._touches: queue.SimpleQueue[p.TouchMsg] = queue.SimpleQueue()
+        self._arrivals: queue.SimpleQueue[tuple[int, bytes]] = queue.SimpleQueue()  # realtime commands
         self._sent_ns: deque[tuple[int, int]] = deque(maxlen=8)  # (seq, send ns) of recent states
         self._last_applied = -1
         self._round_trip = -1
@@ -159,8 +160,14 @@ class RobotProcess:
 
     def _declare(self) -> None:
         s, k = self._session, self.keys
-        # A Rust FIFO channel, not a Python callback: one thread hop less on the critical path.
-        self._command_sub = s.declare_subscriber(k.command)
+        if self.options.clock == "lockstep":
+            # A Rust FIFO channel read by a blocking recv(), not a Python callback: one thread hop less
+            # on the critical path (the arrival time is when recv returns).
+            self._command_channel = s.declare_subscriber(k.command)
+            command_sub: zenoh.Subscriber[Any] = self._command_channel
+        else:
+            # Realtime reads commands at the next tick: a callback stamps their arrival for the round trip.
+            command_sub = s.declare_subscriber(k.command, self._on_command)
         self._state_pub = s.declare_publisher(
             k.state, express=True, congestion_control=zenoh.CongestionControl.DROP
         )
@@ -170,7 +177,7 @@ class RobotProcess:
         self._declared += [
             self._state_pub,
             self._truth_pub,
-            self._command_sub,
+            command_sub,
             s.declare_subscriber(k.touch, self._on_touch),
             s.declare_queryable(k.info, self._on_info),
             s.liveliness().declare_subscriber(k.alive_controller, self._on_controller, history=True),
@@ -179,10 +186,8 @@ class RobotProcess:
 
     def _undeclare(self) -> None:
         for entity in reversed(self._declared):  # the liveliness token first: controllers learn we left
-            try:
+            with contextlib.suppress(zenoh.ZError):  # the session is already closed
                 entity.undeclare()
-            except zenoh.ZError:
-                pass  # the session is already closed
         self._declared.clear()
         if self._recorder is not None:
             self._recorder.close()
@@ -196,6 +201,9 @@ class RobotProcess:
         )
 
     # -- zenoh callbacks (zenoh threads; they only hand over to the loop) -------------------------------
+    def _on_command(self, sample: zenoh.Sample) -> None:
+        self._arrivals.put((time.monotonic_ns(), sample.payload.to_bytes()))
+
     def _on_touch(self, sample: zenoh.Sample) -> None:
         try:
             touch = p.decode_touch(sample.payload.to_bytes())
@@ -245,18 +253,22 @@ class RobotProcess:
                 break
             self.robot.apply_touch(touch.link, touch.point, touch.force, touch.duration, touch.ramp)
         self.robot.step(q)
-        if self._recorder is not None and self.robot.cycle % self.options.record_every == 0:
+        if self._recorder is not None:
             try:
                 self._recorder.capture()
-            except TaskqpError as exc:
-                self._say(f"recording stopped: {exc}")
-                self._recorder.close()
+            except Exception as exc:  # a broken video (encoder gone, disk full) must not stop the robot
+                self._say(
+                    f"recording stopped: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                )
+                with contextlib.suppress(Exception):
+                    self._recorder.close()
                 self._recorder = None
 
     def _admit(self, received_ns: int, payload: bytes) -> tuple[int | None, np.ndarray | None]:
         seq, q, reason = self.gate.admit(payload)
-        if reason is not None:
-            self._say(f"command refused: {reason}")
+        refused = self.gate.counters.refused
+        if reason is not None and (refused <= 3 or refused % 1000 == 0):  # a broken controller must not flood
+            self._say(f"command refused ({refused} so far): {reason}")
         elif seq is not None:
             sent = next((ns for s, ns in self._sent_ns if s == seq), None)
             self._round_trip = received_ns - sent if sent is not None else -1
@@ -282,7 +294,7 @@ class RobotProcess:
         self._publish()
         last_publish = time.monotonic()
         while not self._done():
-            payload = self._command_sub.recv().payload.to_bytes()
+            payload = self._command_channel.recv().payload.to_bytes()
             received_ns = time.monotonic_ns()
             if not payload:  # the waker: nobody answered (yet), say it again for a controller joining late
                 if time.monotonic() - last_publish >= idle:
@@ -314,11 +326,8 @@ class RobotProcess:
             if time.perf_counter() > tick:  # a whole cycle lost (machine stalled): restart the schedule
                 tick = time.perf_counter() + dt
             newest: np.ndarray | None = None
-            while (sample := self._command_sub.try_recv()) is not None:
-                payload = sample.payload.to_bytes()
-                if not payload:
-                    continue
-                seq, q = self._admit(time.monotonic_ns(), payload)
+            while not self._arrivals.empty():
+                seq, q = self._admit(*self._arrivals.get_nowait())
                 if q is not None and seq is not None and seq > self._last_applied:
                     newest, self._last_applied = q, seq
             if newest is not None:
