@@ -128,6 +128,7 @@ class RobotProcess:
         self._round_trip = -1
         self._holding = False
         self._hold_q = np.array(initial_q, dtype=float) if initial_q is not None else robot.encoders()
+        self._published = 0  # cycle of the newest state published
         self._declared: list[
             zenoh.Publisher | zenoh.Subscriber | zenoh.Queryable | zenoh.LivelinessToken
         ] = []
@@ -153,10 +154,10 @@ class RobotProcess:
             self._undeclare()
         c = self.gate.counters
         self._say(
-            f"stopped after {self.robot.cycle} cycles ({self.robot.time:.2f} s robot time); refused "
-            f"{c.refused}, clamped {c.clamped}, watchdog holds {c.watchdog_holds}"
+            f"stopped after {self._published} cycles ({self._published * self.robot.control_dt:.2f} s robot "
+            f"time); refused {c.refused}, clamped {c.clamped}, watchdog holds {c.watchdog_holds}"
         )
-        return self.robot.cycle
+        return self._published
 
     def _declare(self) -> None:
         s, k = self._session, self.keys
@@ -237,7 +238,9 @@ class RobotProcess:
             self.options.clock == "lockstep",
             now,
         )
-        self._state_pub.put(p.encode_state(self.layout, state))
+        self._published = r.cycle  # the newest state sent (lockstep may have simulated one cycle more)
+        self._last_state = p.encode_state(self.layout, state)
+        self._state_pub.put(self._last_state)
         self._sent_ns.append((r.cycle, now))
         if not _matching(self._truth_pub):
             return  # nobody listens: spare the ~40 µs of contact forces
@@ -246,13 +249,17 @@ class RobotProcess:
         self._truth_pub.put(p.encode_truth(self.layout, self.links, truth))
 
     def _step(self, q: np.ndarray) -> None:
+        self.robot.command(q)
+        self._advance()
+
+    def _advance(self) -> None:
         while True:
             try:
                 touch = self._touches.get_nowait()
             except queue.Empty:
                 break
             self.robot.apply_touch(touch.link, touch.point, touch.force, touch.duration, touch.ramp)
-        self.robot.step(q)
+        self.robot.advance()
         if self._recorder is not None:
             try:
                 self._recorder.capture()
@@ -291,26 +298,44 @@ class RobotProcess:
             waker.join()
 
     def _lockstep_loop(self, idle: float) -> None:
+        """Publish state k, wait for the command answering k, publish state k+1, ...
+
+        With a command latency of one cycle or more, cycle k's physics does not use the answer to
+        state k, so it runs while the controller computes that answer; state k+1 is still published
+        only once the answer has arrived. Same results as stepping after the answer, less waiting.
+        """
+        robot = self.robot
+        pipelined = not robot.next_cycle_needs_answer
         self._publish()
+        awaiting = robot.cycle  # the state whose answer we wait for
         last_publish = time.monotonic()
+        advanced = False
         while not self._done():
+            if pipelined and not advanced:
+                self._advance()
+                advanced = True
             payload = self._command_channel.recv().payload.to_bytes()
             received_ns = time.monotonic_ns()
             if not payload:  # the waker: nobody answered (yet), say it again for a controller joining late
                 if time.monotonic() - last_publish >= idle:
-                    self._publish()
+                    self._state_pub.put(self._last_state)  # the state still awaiting its answer
                     last_publish = time.monotonic()
                 continue
             seq, q = self._admit(received_ns, payload)
-            if seq != self.robot.cycle:
+            if seq != awaiting:
                 continue  # stale or unreadable: still waiting for the answer to this cycle
             # A refused answer still ends the wait (the controller waits for the next state); hold instead.
             if q is not None:
                 self._last_applied = seq
                 self._hold_q = q
             self._holding = q is None
-            self._step(self._hold_q)
+            if pipelined:
+                robot.command(self._hold_q, answers=awaiting)
+                advanced = False
+            else:
+                self._step(self._hold_q)
             self._publish()
+            awaiting = robot.cycle
             last_publish = time.monotonic()
 
     def _run_realtime(self) -> None:

@@ -67,7 +67,7 @@ class SimRobot:
         )
         self._link_names = {i: n for n, i in self.sim_model.link_bodies.items()}  # body id -> link
         self._touches: list[Touch] = []
-        self._pending: deque[np.ndarray] = deque()
+        self._pending: deque[tuple[int, np.ndarray]] = deque()  # (cycle answered, command)
         self._ref = self.default_q.copy()
         self._encoders = self.default_q.copy()
         self.reset()
@@ -98,9 +98,28 @@ class SimRobot:
 
     def step(self, q_command: np.ndarray) -> None:
         """One control cycle with the command ``q_command`` (rad, ``joint_names`` order)."""
+        self.command(q_command)
+        self.advance()
+
+    def command(self, q_command: np.ndarray, answers: int | None = None) -> None:
+        """Queue the answer to the state of cycle ``answers`` (default: the current one); it is used
+        during cycle ``answers + latency_cycles``."""
         sm = self.sim_model
-        self._pending.append(np.clip(np.asarray(q_command, dtype=float), sm.lower, sm.upper))
-        target = self._pending.popleft() if len(self._pending) > self.config.latency_cycles else self._ref
+        cycle = self.cycle if answers is None else answers
+        self._pending.append((cycle, np.clip(np.asarray(q_command, dtype=float), sm.lower, sm.upper)))
+
+    @property
+    def next_cycle_needs_answer(self) -> bool:
+        """Whether :meth:`advance` needs the answer to the current state (only with no latency)."""
+        return self.config.latency_cycles == 0
+
+    def advance(self) -> None:
+        """One control cycle of physics with the command due now, the one answering the state of
+        ``latency_cycles`` cycles ago (the reference held when there is none yet)."""
+        due = self.cycle - self.config.latency_cycles
+        target = self._ref
+        while self._pending and self._pending[0][0] <= due:
+            target = self._pending.popleft()[1]
         self._set_reference_ramp((target - self._ref) / self.control_dt)
         if self._touches:
             self._apply_touches(self.time + 0.5 * self.control_dt)
