@@ -211,7 +211,9 @@ def check_plugin(
     dumped = cfg.model_dump(mode="json", exclude_none=True)
     again = cls.Config.model_validate(dumped)
     assert again == cfg, f"{name}: config does not survive a YAML round trip ({cfg} → {again})"
-    assert not controller.get("plugins"), "pass the controller without plugins: check_plugin adds the one checked"
+    assert not controller.get("plugins"), (
+        "pass the controller without plugins: check_plugin adds the one checked"
+    )
     config = ControllerConfig.model_validate(controller)
     runs = []
     for _ in range(2):
