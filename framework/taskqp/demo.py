@@ -7,6 +7,7 @@ waited for before the demo returns.
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
 import subprocess
@@ -51,7 +52,9 @@ def start_robot_process(port: int, scenario: Path, seed: int, record: str | None
     ]
     if record:
         command += ["--record", record]
-    return subprocess.Popen(command, start_new_session=True)
+    # Offscreen rendering for --record works headless with EGL; the user's choice wins.
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    return subprocess.Popen(command, start_new_session=True, env=env)
 
 
 def stop_robot_process(process: subprocess.Popen[bytes], grace: float = 5.0) -> None:
@@ -148,5 +151,6 @@ def run_demo(out: Path, seed: int = 0, record: str | None = None) -> int:
     )
     for key, value in summary.items():
         print(f"  {key:32s} {value:6.2f}")
-    print(f"log: {log}\nplot: {figure}" + (f"\nvideo: {record}" if record else ""))
+    video = f"\nvideo: {record}" if record and Path(record).is_file() else ""
+    print(f"log: {log}\nplot: {figure}{video}")
     return 0
