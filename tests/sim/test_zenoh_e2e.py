@@ -381,3 +381,33 @@ def test_cli_bad_input_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
+
+
+def test_two_controller_runs_with_the_same_seed_log_the_same(spawn_robot: Spawn, tmp_path: Path) -> None:
+    """The whole loop -- controller, Zenoh, simulated robot -- is deterministic in lockstep: two
+    `taskqp run` on two robot processes with the same seed write the same log (timings aside)."""
+    import pyarrow.parquet as pq
+
+    from tests.conftest import ETC
+
+    taskqp = str(Path(sys.executable).with_name("taskqp"))
+    tables = []
+    for k in range(2):
+        proc = spawn_robot("--seed", "7", "--scenario", str(ETC / "scenarios" / "push_left_forearm.yaml"))
+        config = tmp_path / f"run{k}.yaml"
+        config.write_text(
+            CONTROLLER_YAML.format(endpoint=proc.endpoint).replace("duration: 0.6", "duration: 2.0")
+        )
+        log = tmp_path / f"run{k}.parquet"
+        run = subprocess.run(
+            [taskqp, "run", str(config), "--log", str(log)], capture_output=True, text=True, timeout=60
+        )
+        assert run.returncode == 0, run.stderr
+        tables.append(pq.read_table(log))
+    columns = [c for c in tables[0].column_names if not c.startswith("time.")]
+    assert len(columns) > 50 and tables[0].num_rows == round(2.0 / 0.012)
+    for column in columns:
+        assert tables[0][column].equals(tables[1][column]), column
+    # and the push really moved the arm off its command (the runs are not trivially equal)
+    error = np.asarray(tables[0]["q_d.LShoulderRoll"]) - np.asarray(tables[0]["q.LShoulderRoll"])
+    assert np.ptp(error) > np.radians(1.0)
