@@ -1,7 +1,8 @@
 """The MuJoCo robot that behaves like Pepper's hardware: model from the URDF, actuation, touches, truth.
 
-``SimRobot`` runs in lockstep (one ``step`` per control cycle); the Zenoh process around it lives
-elsewhere. ``taskqp.sim.video.Recorder`` needs the optional ``video`` extra.
+``SimRobot`` advances one control cycle per ``step`` (or ``command`` then ``advance``, which lets
+the robot process overlap physics with the controller); the Zenoh process around it is
+``taskqp.sim.process``. ``taskqp.sim.video.Recorder`` needs the optional ``video`` extra.
 """
 
 from taskqp.sim.config import SimConfig
