@@ -134,6 +134,20 @@ def test_same_seed_same_encoders_and_other_seed_other_noise() -> None:
     np.testing.assert_allclose(run_a, run_c, atol=np.radians(0.5))
 
 
+def test_advancing_before_the_answer_gives_the_same_run() -> None:
+    """The robot process simulates cycle k before the answer to state k arrives (latency ≥ 1):
+    the encoders must be those of command-then-step, cycle for cycle."""
+    serial, overlapped = make_robot(seed=5), make_robot(seed=5)
+    rng = np.random.default_rng(0)
+    overlapped.advance()  # cycle 0 runs on the held reference
+    for k in range(60):
+        q = serial.default_q + rng.uniform(-0.3, 0.3, len(serial.joint_names))
+        serial.step(q)
+        overlapped.command(q, answers=k)
+        assert np.array_equal(serial.encoders(), overlapped.encoders()), k  # state k+1
+        overlapped.advance()  # cycle k+1, computed before the answer to state k+1
+
+
 def test_command_takes_effect_one_cycle_later(robot: SimRobot) -> None:
     robot.reset()
     q = robot.encoders()
