@@ -194,7 +194,7 @@ class Controller:
         clock = time.perf_counter_ns
         t = self.timings
         t0 = clock()
-        if self.iteration > 0 or self.interface.drives_clock:
+        if self.iteration > 0:  # the first iteration answers the sensors start() returned
             self.sensors = self.interface.read()
         assert self.sensors is not None, "start() first"
         self.q_measured = self.sensors.q
@@ -258,8 +258,14 @@ class Controller:
         cols += [f"active.{name}" for name in self.constraints]
         cols += ["solver.ok", "solver.iterations", "solver.failures"]
         cols += [f"time.{s}" for s in STAGES]
-        self._plugin_keys = [(p, list(p.log_values())) for p in self.plugins]
-        cols += [f"{p.name}.{k}" for p, keys in self._plugin_keys for k in keys]
+        # Plugins' and the interface's own scalars, under "<plugin name>." and "interface.".
+        self._log_sources: list[tuple[Plugin | RobotInterface, list[str]]] = [
+            (p, list(p.log_values())) for p in self.plugins
+        ]
+        self._log_sources.append((self.interface, list(self.interface.log_values())))
+        for source, keys in self._log_sources:
+            prefix = source.name if isinstance(source, Plugin) else "interface"
+            cols += [f"{prefix}.{k}" for k in keys]
         return cols
 
     def _log_row(self) -> None:
@@ -285,8 +291,8 @@ class Controller:
         for s in STAGES:
             row[i] = self.timings[s]
             i += 1
-        for plugin, keys in self._plugin_keys:
-            values = plugin.log_values()
+        for source, keys in self._log_sources:
+            values = source.log_values()
             for k in keys:
                 row[i] = values[k]
                 i += 1

@@ -404,10 +404,40 @@ def test_two_controller_runs_with_the_same_seed_log_the_same(spawn_robot: Spawn,
         )
         assert run.returncode == 0, run.stderr
         tables.append(pq.read_table(log))
-    columns = [c for c in tables[0].column_names if not c.startswith("time.")]
+    wall_clock = ("time.", "interface.latency_us")  # measured durations differ from run to run
+    columns = [c for c in tables[0].column_names if not c.startswith(wall_clock)]
     assert len(columns) > 50 and tables[0].num_rows == round(2.0 / 0.012)
     for column in columns:
         assert tables[0][column].equals(tables[1][column]), column
     # and the push really moved the arm off its command (the runs are not trivially equal)
     error = np.asarray(tables[0]["q_d.LShoulderRoll"]) - np.asarray(tables[0]["q.LShoulderRoll"])
     assert np.ptp(error) > np.radians(1.0)
+
+
+def test_ground_truth_is_logged_when_asked(spawn_robot: Spawn, tmp_path: Path) -> None:
+    """`interface: {truth: true}` logs the simulator's truth next to the encoders, cycle by cycle."""
+    import pyarrow.parquet as pq
+
+    from tests.conftest import ETC
+
+    proc = spawn_robot("--scenario", str(ETC / "scenarios" / "push_left_forearm.yaml"))
+    config = tmp_path / "truth.yaml"
+    yaml_text = CONTROLLER_YAML.format(endpoint=proc.endpoint).replace("duration: 0.6", "duration: 3.0")
+    config.write_text(yaml_text.replace("timeout: 2.0}", "timeout: 2.0, truth: true}"))
+    log = tmp_path / "truth.parquet"
+    taskqp = str(Path(sys.executable).with_name("taskqp"))
+    run = subprocess.run(
+        [taskqp, "run", str(config), "--log", str(log)], capture_output=True, text=True, timeout=60
+    )
+    assert run.returncode == 0, run.stderr
+    table = pq.read_table(log)
+    t = np.asarray(table["t"])
+    force = np.asarray(table["interface.truth.external.LForeArm"])
+    assert not np.isnan(force).any()
+    np.testing.assert_allclose(force[(t > 1.1) & (t < 2.4)], 10.0, atol=1e-9)  # the scripted 10 N push
+    assert np.all(force[(t < 0.95) | (t > 2.6)] == 0.0)
+    assert np.all(np.asarray(table["interface.truth.external.RForeArm"]) == 0.0)
+    # The encoders are the true angles, quantized to 2π/4096 and with 0.3 mrad of noise.
+    gap = np.asarray(table["q.LShoulderRoll"]) - np.asarray(table["interface.truth.q.LShoulderRoll"])
+    assert np.max(np.abs(gap)) < 2 * np.pi / 4096 + 5 * 3e-4
+    assert np.all(np.asarray(table["interface.refused"]) == 0)

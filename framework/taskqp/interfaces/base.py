@@ -68,3 +68,7 @@ class RobotInterface(ABC):
 
     def stop(self) -> None:  # noqa: B027 - optional hook, most interfaces have nothing to release
         """Disconnect; must be safe to call twice."""
+
+    def log_values(self) -> dict[str, float]:
+        """Scalars logged as ``interface.<key>`` each iteration; the same keys every call after start()."""
+        return {}

@@ -10,6 +10,7 @@ liveliness token disappears, so a stopped robot process never hangs the controll
 from __future__ import annotations
 
 import contextlib
+import math
 import threading
 import time
 from typing import Annotated, Any, Literal
@@ -24,6 +25,7 @@ from taskqp.interfaces.base import Command, InterfaceConfig, RobotInterface, Sen
 from taskqp.zenoh_config import DEFAULT_ENDPOINT, open_session
 
 _INFO_QUERY_TIMEOUT = 0.5  # s per attempt; start() retries until connect_timeout
+_TRUTH_WAIT = 0.05  # s a read() waits for the truth of its cycle (it follows the state within ~0.1 ms)
 
 
 def query_info(session: zenoh.Session, keys: p.Keys, timeout: float) -> p.Info | None:
@@ -50,6 +52,9 @@ class ZenohInterface(RobotInterface):
         endpoint: str = DEFAULT_ENDPOINT  # where the robot listens; overrides the file's only when written
         timeout: Annotated[float, Field(gt=0)] = 2.0  # s without a state before read() fails
         connect_timeout: Annotated[float, Field(gt=0)] = 10.0  # s for the robot to answer at start
+        # Also read the simulator's ground truth and log it (interface.truth.*): for evaluating
+        # observers against what really happened. The controller's tasks never see it.
+        truth: bool = False
 
     def __init__(self, config: InterfaceConfig, joint_names: list[str], timestep: float, robot: Any) -> None:
         super().__init__(config, joint_names, timestep, robot)
@@ -84,6 +89,8 @@ class ZenohInterface(RobotInterface):
             # A Rust ring channel read by a blocking recv(), not a Python callback: one thread hop less
             # per cycle, and a stalled controller finds the newest states, not a blocked network thread.
             self._states = s.declare_subscriber(k.state, zenoh.handlers.RingChannel(64))
+            if self.cfg.truth:  # before the first state, so that truth 0 is not missed
+                self._truths = s.declare_subscriber(k.truth, zenoh.handlers.RingChannel(64))
             threading.Thread(target=self._wake, name="taskqp-zenoh-wake", daemon=True).start()
             info = query_info(s, k, self.cfg.connect_timeout)
             if info is None:
@@ -94,13 +101,15 @@ class ZenohInterface(RobotInterface):
                 )
             info.check(self.layout, self.timestep)
             self.info = info
+            self._links = p.JointLayout(info.links)
             # history: a token declared before this subscriber is reported too (a plain query can miss it)
             s.liveliness().declare_subscriber(k.alive_robot, self._on_robot_alive, history=True)
             self._publisher = s.declare_publisher(
                 k.command, express=True, congestion_control=zenoh.CongestionControl.BLOCK
             )
             s.liveliness().declare_token(k.alive_controller)
-            self._pending = self._next(self.cfg.connect_timeout)
+            # The first truth may come with the robot's next republish of state 0 (every 0.1 s).
+            self._pending = self._received(self._next(self.cfg.connect_timeout), truth_wait=0.3)
         except BaseException:
             self.stop()
             raise
@@ -111,8 +120,56 @@ class ZenohInterface(RobotInterface):
             raise InterfaceError("zenoh interface: read() before start() or after stop()")
         if self._pending is not None:
             sensors, self._pending = self._pending, None
-            return self._newest(sensors)
-        return self._newest(self._next(self.cfg.timeout))
+            return self._received(self._newest(sensors))
+        return self._received(self._newest(self._next(self.cfg.timeout)))
+
+    def _received(self, sensors: Sensors, truth_wait: float = _TRUTH_WAIT) -> Sensors:
+        """Remember ``sensors`` for the log, with the ground truth of the same cycle when asked."""
+        self._last = sensors
+        if self.cfg.truth:
+            self._truth = self._truth_for(sensors.seq, truth_wait)
+        return sensors
+
+    def _truth_for(self, seq: int, wait: float) -> p.TruthMsg | None:
+        """The truth of cycle ``seq``: the robot publishes it right after the state, so wait briefly."""
+        deadline = time.monotonic() + wait
+        while True:
+            sample = self._truths.try_recv()
+            if sample is None:
+                if time.monotonic() > deadline:
+                    return None
+                time.sleep(1e-4)
+                continue
+            msg = p.decode_truth(self.layout, self._links, sample.payload.to_bytes())
+            if msg.seq >= seq:
+                return msg if msg.seq == seq else None
+
+    def _truth_values(self) -> dict[str, float]:
+        t = self._truth
+        values: dict[str, float] = {}
+        for i, joint in enumerate(self.joint_names):
+            values[f"truth.q.{joint}"] = float(t.q[i]) if t is not None else math.nan
+            values[f"truth.tau.{joint}"] = float(t.tau[i]) if t is not None else math.nan
+        for link in self._links.names:  # only links under force are sent: the others are at 0 N
+            external = t.external.get(link, np.zeros(6)) if t is not None else np.full(6, math.nan)
+            contact = t.contacts.get(link, np.zeros(3)) if t is not None else np.full(3, math.nan)
+            values[f"truth.external.{link}"] = float(np.linalg.norm(external[:3]))
+            values[f"truth.contact.{link}"] = float(np.linalg.norm(contact))
+        return values
+
+    def log_values(self) -> dict[str, float]:
+        """Safety counters and link latency of the robot process; with ``truth``, what really happened:
+        true link angles (rad), motor torques (N·m), and per link the external and contact force (N)."""
+        extra = self._last.extra
+        values = {
+            "refused": float(extra["refused"]),
+            "clamped": float(extra["clamped"]),
+            "watchdog_holds": float(extra["watchdog_holds"]),
+            "latency_us": extra["latency_ns"] * 1e-3,
+        }
+        if self.cfg.truth:
+            values.update(self._truth_values())
+        return values
 
     def write(self, command: Command) -> None:
         if self._session is None:

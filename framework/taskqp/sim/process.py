@@ -242,11 +242,24 @@ class RobotProcess:
         self._last_state = p.encode_state(self.layout, state)
         self._state_pub.put(self._last_state)
         self._sent_ns.append((r.cycle, now))
+        self._last_truth = None
         if not _matching(self._truth_pub):
             return  # nobody listens: spare the ~40 µs of contact forces
         t = r.truth()
         truth = p.TruthMsg(t.cycle, t.time, t.q, t.motor_q, t.qdot, t.tau, t.external, t.contacts, now)
-        self._truth_pub.put(p.encode_truth(self.layout, self.links, truth))
+        self._last_truth = p.encode_truth(self.layout, self.links, truth)
+        self._truth_pub.put(self._last_truth)
+
+    def _republish(self) -> None:
+        """The state still awaiting its answer, again (and its truth), for a controller joining late."""
+        self._state_pub.put(self._last_state)
+        if self._last_truth is not None:
+            self._truth_pub.put(self._last_truth)
+        elif _matching(self._truth_pub) and self.robot.cycle == self._published:
+            t = self.robot.truth()  # a truth listener arrived since that state was first sent
+            msg = p.TruthMsg(t.cycle, t.time, t.q, t.motor_q, t.qdot, t.tau, t.external, t.contacts, 0)
+            self._last_truth = p.encode_truth(self.layout, self.links, msg)
+            self._truth_pub.put(self._last_truth)
 
     def _step(self, q: np.ndarray) -> None:
         self.robot.command(q)
@@ -311,14 +324,15 @@ class RobotProcess:
         last_publish = time.monotonic()
         advanced = False
         while not self._done():
-            if pipelined and not advanced:
+            # Not before the first answer: until then state 0 (and its truth) may have to be sent again.
+            if pipelined and not advanced and awaiting > 0:
                 self._advance()
                 advanced = True
             payload = self._command_channel.recv().payload.to_bytes()
             received_ns = time.monotonic_ns()
             if not payload:  # the waker: nobody answered (yet), say it again for a controller joining late
                 if time.monotonic() - last_publish >= idle:
-                    self._state_pub.put(self._last_state)  # the state still awaiting its answer
+                    self._republish()
                     last_publish = time.monotonic()
                 continue
             seq, q = self._admit(received_ns, payload)
@@ -329,7 +343,7 @@ class RobotProcess:
                 self._last_applied = seq
                 self._hold_q = q
             self._holding = q is None
-            if pipelined:
+            if pipelined and advanced:
                 robot.command(self._hold_q, answers=awaiting)
                 advanced = False
             else:
