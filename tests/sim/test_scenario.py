@@ -154,3 +154,20 @@ def test_obstacles_are_placed_as_configured() -> None:
     axis = robot.mj_data.geom_xmat[geom.id].reshape(3, 3)[:, 2]  # a capsule's length runs along its z
     np.testing.assert_allclose(np.abs(axis), [1.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(geom.size[:2], back.size)
+
+
+def test_person_back_scenario_blocks_the_opening_arm() -> None:
+    """etc/scenarios/person_back.yaml puts a back within reach: the left hand meets it and stops."""
+    scenario = Scenario.load(ROOT / "etc" / "scenarios" / "person_back.yaml")
+    robot = SimRobot(load_robot_module("pepper"), CONFIG, scenario=scenario)
+    assert [o.name for o in robot.config.obstacles] == ["person_back"]
+    q = robot.default_q.copy()
+    joint = robot.joint_names.index
+    q[joint("LShoulderPitch")], q[joint("LElbowYaw")], q[joint("LElbowRoll")] = 0.8, -1.5, -0.1
+    for k in range(400):
+        q[joint("LShoulderRoll")] = min(0.1 + 0.004 * k, 1.5)  # rad: opening the arm, 0.33 rad/s
+        robot.step(q)
+    contacts = robot.truth().contacts
+    assert set(contacts) & {"l_wrist", "l_gripper", "LForeArm"}, contacts
+    assert np.linalg.norm(sum(contacts.values())) > 1.0  # N: the back pushes the hand back
+    assert robot.encoders()[joint("LShoulderRoll")] < 1.0  # blocked, though commanded to 1.5 rad

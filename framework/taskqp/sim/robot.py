@@ -42,6 +42,8 @@ class SimRobot:
     def __init__(
         self, module: RobotModule, config: SimConfig, seed: int = 0, scenario: Scenario | None = None
     ) -> None:
+        if scenario is not None and scenario.obstacles:  # the scene of the scenario joins the config's
+            config = config.model_copy(update={"obstacles": [*config.obstacles, *scenario.obstacles]})
         self.config = config
         self.sim_model: SimModel = build_model(module, config)
         self.mj_model: mujoco.MjModel = self.sim_model.model

@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from taskqp.errors import ConfigError
+from taskqp.sim.config import Obstacle
 from taskqp.yamlio import read_yaml, validate
 
 Vec3 = tuple[float, float, float]
@@ -55,12 +56,14 @@ class Touch(BaseModel):
 
 
 class Scenario(BaseModel):
-    """A timeline of touches; times are relative to :meth:`SimRobot.reset`."""
+    """A timeline of touches, and the static things around the robot (e.g. a person's back); times are
+    relative to :meth:`SimRobot.reset`."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     description: str = ""
     touches: list[Touch] = []
+    obstacles: list[Obstacle] = []  # added to the simulator config's own
     source: Path | None = Field(default=None, exclude=True)  # set by load(), for error messages
 
     def check_links(self, links: list[str]) -> None:
