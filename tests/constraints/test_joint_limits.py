@@ -49,3 +49,37 @@ def test_random_targets_never_exceed_limits(robot_name: str) -> None:
     assert worst["qdot"] <= 1e-6, worst
     assert worst["qddot"] <= 1e-6, worst
     assert touched > 1000, "the targets should have driven joints close to their limits"
+
+
+def test_torque_limits_hold_and_bind() -> None:
+    """With torque limits, τ = M q̈ + h at each solved state stays within the effort limits, and a
+    lowered LShoulderPitch effort really limits the motion."""
+    import pinocchio as pin
+
+    from taskqp.robot.model import RobotModel
+    from taskqp.robot.module import LimitOverride, load_robot_module
+
+    module = load_robot_module("pepper")
+    weak = {**module.limits, "LShoulderPitch": LimitOverride(effort=2.5)}  # N·m, URDF: 5.428
+    model = RobotModel(module.model_copy(update={"limits": weak}))
+    config = ControllerConfig.model_validate(
+        {
+            "robot": "pepper",
+            "timestep": 0.012,
+            "tasks": [{"type": "posture", "stiffness": 400.0, "target": {"LShoulderPitch": -1.5}}],
+            "constraints": [{"type": "joint_limits", "torque": True}],
+        }
+    )
+    ctrl = Controller(config, robot=model)
+    ctrl.start()
+    data = model.model.createData()
+    effort = model.limits.effort
+    worst = -np.inf
+    for _ in range(300):
+        q, v = ctrl.q_d.copy(), ctrl.qdot_d.copy()
+        ctrl.step()
+        tau = pin.rnea(model.model, data, q, v, ctrl.qddot_d)
+        worst = max(worst, float(np.max(np.abs(tau) - effort)))
+    assert ctrl.solver_failures == 0
+    assert worst <= 1e-6, worst
+    assert worst > -0.05, "the lowered effort limit should have been reached"

@@ -441,3 +441,28 @@ def test_ground_truth_is_logged_when_asked(spawn_robot: Spawn, tmp_path: Path) -
     gap = np.asarray(table["q.LShoulderRoll"]) - np.asarray(table["interface.truth.q.LShoulderRoll"])
     assert np.max(np.abs(gap)) < 2 * np.pi / 4096 + 5 * 3e-4
     assert np.all(np.asarray(table["interface.refused"]) == 0)
+
+
+def test_closed_loop_integrates_from_the_encoders(spawn_robot: Spawn, tmp_path: Path) -> None:
+    """`integration: closed_loop` restarts q_d from the measured q each step (q_d = q + q̇_d dt);
+    open loop integrates its own desired state, which the sagging arm does not follow."""
+    import pyarrow.parquet as pq
+
+    taskqp = str(Path(sys.executable).with_name("taskqp"))
+    gaps = {}
+    for mode in ("closed_loop", "open_loop"):
+        proc = spawn_robot()
+        config = tmp_path / f"{mode}.yaml"
+        text = CONTROLLER_YAML.format(endpoint=proc.endpoint).replace("duration: 0.6", f"integration: {mode}")
+        config.write_text(text + "\nduration: 0.6\n")
+        log = tmp_path / f"{mode}.parquet"
+        run = subprocess.run(
+            [taskqp, "run", str(config), "--log", str(log)], capture_output=True, text=True, timeout=60
+        )
+        assert run.returncode == 0, run.stderr
+        table = pq.read_table(log)
+        joint = "LShoulderPitch"
+        q, q_d, qdot_d = (np.asarray(table[f"{k}.{joint}"]) for k in ("q", "q_d", "qdot_d"))
+        gaps[mode] = np.max(np.abs(q_d - (q + qdot_d * 0.012)))
+    assert gaps["closed_loop"] < 1e-12, gaps
+    assert gaps["open_loop"] > np.radians(0.5), gaps  # gravity sag separates q from q_d
