@@ -11,8 +11,10 @@ def format_location(loc: Sequence[str | int]) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        else:
-            out += f".{part}" if out else str(part)
+        elif part and all(c.isalnum() or c in "_-" for c in part):
+            out += f".{part}" if out else part
+        else:  # a key with spaces, dots, newlines or nothing in it: quoted, so the message stays one line
+            out += f"[{part!r}]"
     return out or "<root>"
 
 

@@ -129,3 +129,11 @@ def test_log_of_a_good_run_is_written(tmp_path: Path) -> None:
     table = pq.read_table(log)
     assert table.num_rows == 20
     assert "q_d.LShoulderPitch" in table.column_names and "error.hand" in table.column_names
+
+
+def test_odd_keys_are_quoted_and_the_message_stays_one_line() -> None:
+    from taskqp.errors import format_location
+
+    assert format_location(("tasks", 1, "stiffness")) == "tasks[1].stiffness"
+    assert format_location(("tasks", 0, "target", "a b\nc")) == "tasks[0].target['a b\\nc']"
+    assert format_location(("limits", "")) == "limits['']"

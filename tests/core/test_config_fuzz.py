@@ -76,7 +76,8 @@ def mutated(draw: st.DrawFn) -> dict[str, Any]:
     return config
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: CI replays the same 200 cases; run with --hypothesis-seed=random locally to explore more.
+@settings(max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated())
 def test_mutated_configs_load_or_fail_cleanly(tmp_path_factory: Any, config: dict[str, Any]) -> None:
     path = tmp_path_factory.mktemp("fuzz") / "ctrl.yaml"
