@@ -7,7 +7,6 @@ waited for before the demo returns.
 
 from __future__ import annotations
 
-import os
 import signal
 import socket
 import subprocess
@@ -52,9 +51,7 @@ def start_robot_process(port: int, scenario: Path, seed: int, record: str | None
     ]
     if record:
         command += ["--record", record]
-    # Offscreen rendering for --record works headless with EGL; the user's choice wins.
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    return subprocess.Popen(command, start_new_session=True, env=env)
+    return subprocess.Popen(command, start_new_session=True)
 
 
 def stop_robot_process(process: subprocess.Popen[bytes], grace: float = 5.0) -> None:

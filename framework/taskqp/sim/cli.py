@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -61,7 +62,7 @@ def add_commands(subparsers: Any) -> None:
         "--record",
         metavar="FILE.mp4",
         help="record a video, a frame every 4 cycles (~50 ms each: slows lockstep, overruns "
-        "realtime); headless machines need MUJOCO_GL=egl",
+        "realtime); renders through EGL unless MUJOCO_GL says otherwise",
     )
     sim.add_argument("--seed", type=int, default=0, help="encoder noise seed (default 0)")
     sim.add_argument("--duration", type=float, help="s of robot time, then exit")
@@ -94,6 +95,8 @@ def add_commands(subparsers: Any) -> None:
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
+    if args.record:  # offscreen rendering works headless with EGL; MuJoCo reads this once, at import
+        os.environ.setdefault("MUJOCO_GL", "egl")
     from taskqp.robot.module import load_robot_module
     from taskqp.sim.config import SimConfig
     from taskqp.sim.process import ProcessOptions, RobotProcess, install_signal_handlers
