@@ -23,7 +23,7 @@ import pinocchio as pin
 from taskqp.config import ControllerConfig, load_controller_config, validate_entry
 from taskqp.constraints.base import Constraint
 from taskqp.datastore import DataStore
-from taskqp.errors import ConfigError, SolverError
+from taskqp.errors import ConfigError, SolverError, TaskqpError
 from taskqp.interfaces.base import Command, RobotInterface, Sensors
 from taskqp.log import ParquetLog
 from taskqp.plugin import Plugin
@@ -196,7 +196,8 @@ class Controller:
         t0 = clock()
         if self.iteration > 0:  # the first iteration answers the sensors start() returned
             self.sensors = self.interface.read()
-        assert self.sensors is not None, "start() first"
+        if self.sensors is None:
+            raise TaskqpError("Controller.step() before start()")
         self.q_measured = self.sensors.q
         t1 = clock()
         for plugin in self.plugins:
