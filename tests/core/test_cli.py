@@ -45,3 +45,23 @@ def test_schema_is_json_schema_with_every_type() -> None:
     ):
         assert f'"const": "{name}"' in text, name
     assert schema["properties"]["timestep"]["exclusiveMinimum"] == 0
+
+
+def test_every_shipped_controller_yaml_validates_against_the_schema() -> None:
+    """What an editor would check with `taskqp schema`: the shipped files pass, a broken one fails."""
+    import jsonschema
+    import yaml
+
+    from taskqp.config import controller_schema
+    from tests.conftest import ETC, ROOT
+
+    validator = jsonschema.Draft202012Validator(controller_schema())
+    files = [*ETC.glob("*.yaml"), *ROOT.glob("docs/examples/*/etc/*.yaml")]
+    assert len(files) >= 5
+    for path in files:
+        errors = [e.message for e in validator.iter_errors(yaml.safe_load(path.read_text()))]
+        assert not errors, (path, errors)
+    broken = yaml.safe_load((ETC / "demo.yaml").read_text())
+    broken["tasks"][0]["stiffness"] = -1.0
+    broken["timestep"] = 0
+    assert len(list(validator.iter_errors(broken))) == 2
