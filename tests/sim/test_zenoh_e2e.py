@@ -466,3 +466,33 @@ def test_closed_loop_integrates_from_the_encoders(spawn_robot: Spawn, tmp_path: 
         gaps[mode] = np.max(np.abs(q_d - (q + qdot_d * 0.012)))
     assert gaps["closed_loop"] < 1e-12, gaps
     assert gaps["open_loop"] > np.radians(0.5), gaps  # gravity sag separates q from q_d
+
+
+def test_taskqp_run_stops_with_one_line_when_the_robot_dies(spawn_robot: Spawn, tmp_path: Path) -> None:
+    """Killing the robot process mid-run: `taskqp run` exits 2 within its timeout, one line, no
+    traceback, and the log written so far is complete and readable."""
+    import pyarrow.parquet as pq
+
+    proc = spawn_robot()
+    config = tmp_path / "long.yaml"
+    config.write_text(
+        CONTROLLER_YAML.format(endpoint=proc.endpoint).replace("duration: 0.6", "duration: 600")
+    )
+    log = tmp_path / "long.parquet"
+    taskqp = str(Path(sys.executable).with_name("taskqp"))
+    run = subprocess.Popen(
+        [taskqp, "run", str(config), "--log", str(log)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(3.0)  # connected and stepping
+    assert run.poll() is None, run.communicate()
+    proc.popen.kill()
+    killed = time.monotonic()
+    _, err = run.communicate(timeout=20)
+    assert time.monotonic() - killed < 2.0 + 2.0  # the interface's 2 s timeout, and start-up slack
+    assert run.returncode == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "robot process" in lines[0] and "Traceback" not in err, err
+    assert pq.read_table(log).num_rows > 50
