@@ -496,3 +496,53 @@ def test_taskqp_run_stops_with_one_line_when_the_robot_dies(spawn_robot: Spawn, 
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "robot process" in lines[0] and "Traceback" not in err, err
     assert pq.read_table(log).num_rows > 50
+
+
+def _own_sockets() -> list[tuple[str, str, int]]:
+    """(protocol, local address, port) of the sockets this process holds, read from /proc."""
+    import os
+    import struct
+
+    inodes = set()
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = []
+    for proto in ("tcp", "tcp6", "udp", "udp6"):
+        with open(f"/proc/net/{proto}") as table:
+            for line in table.readlines()[1:]:
+                fields = line.split()
+                if fields[9] not in inodes:
+                    continue
+                address, port = fields[1].split(":")
+                raw = bytes.fromhex(address)
+                if proto.endswith("6"):
+                    words = struct.unpack("<4I", raw)
+                    text = socket.inet_ntop(socket.AF_INET6, struct.pack(">4I", *words))
+                else:
+                    text = socket.inet_ntoa(struct.pack("<I", int(address, 16)))
+                found.append((proto, text, int(port, 16)))
+    return found
+
+
+def test_default_sessions_use_loopback_only() -> None:
+    """The default robot and controller sessions bind nothing but 127.0.0.1 (no multicast scouting,
+    no listener on every interface)."""
+    from tests.sim.conftest import free_port
+
+    port = free_port()
+    robot = open_session("robot", port=port)
+    controller = open_session("controller", port=port)
+    try:
+        time.sleep(0.5)  # the controller connects
+        sockets = _own_sockets()
+    finally:
+        controller.close()
+        robot.close()
+    assert ("tcp", "127.0.0.1", port) in sockets, sockets
+    assert sockets and all(address in ("127.0.0.1", "::ffff:127.0.0.1") for _, address, _ in sockets), sockets
+    assert not any(proto.startswith("udp") for proto, _, _ in sockets), sockets
