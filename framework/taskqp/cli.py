@@ -8,9 +8,9 @@ import signal
 import sys
 from collections.abc import Sequence
 from types import FrameType
+from typing import Any
 
 from taskqp.errors import TaskqpError
-from taskqp.sim.cli import add_commands as add_sim_commands
 
 EXIT_USAGE = 2
 
@@ -72,14 +72,6 @@ def _cmd_config(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from taskqp.demo import run_demo
-
-    return run_demo(Path(args.out), seed=args.seed, record=args.record)
-
-
 def _cmd_schema(args: argparse.Namespace) -> int:
     from taskqp.config import controller_schema
 
@@ -96,28 +88,39 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log", help="Parquet log file; overrides the YAML's log.path")
     run.set_defaults(func=_cmd_run)
     sub.add_parser("robots", help="list registered robot modules").set_defaults(func=_cmd_robots)
-    sub.add_parser("plugins", help="list registered tasks, constraints, plugins, interfaces").set_defaults(
-        func=_cmd_plugins
-    )
+    sub.add_parser(
+        "plugins", help="list registered tasks, constraints, plugins, interfaces, commands"
+    ).set_defaults(func=_cmd_plugins)
     sub.add_parser("schema", help="print the JSON Schema of the controller YAML").set_defaults(
         func=_cmd_schema
     )
     config = sub.add_parser("config", help="print a controller YAML with every default filled in")
     config.add_argument("config")
     config.set_defaults(func=_cmd_config)
-    demo = sub.add_parser(
-        "demo", help="simulated Pepper over Zenoh: a scripted motion, one touch, log and plot"
-    )
-    demo.add_argument("--out", default="out/demo", help="folder for the log and the plot (default out/demo)")
-    demo.add_argument("--seed", type=int, default=0, help="the robot's encoder noise seed")
-    demo.add_argument("--record", metavar="FILE.mp4", help="also record a video of the robot")
-    demo.set_defaults(func=_cmd_demo)
-    add_sim_commands(sub)
+    add_registered_commands(sub)
     return parser
 
 
+CORE_COMMANDS = ("run", "robots", "plugins", "schema", "config")
+
+
+def add_registered_commands(subparsers: Any) -> None:
+    """Commands from the ``taskqp.commands`` entry points (``demo``, ``sim``, ``touch`` among them):
+    each entry is a function that adds its subparser and sets ``func``."""
+    from taskqp.registry import registry
+
+    for entry in registry("commands").entries():
+        if entry.name in CORE_COMMANDS:
+            raise TaskqpError(f"command {entry.name!r} from {entry.provider!r} would replace a core command")
+        entry.load()(subparsers)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except TaskqpError as exc:  # a broken or clashing third-party command
+        print(f"taskqp: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))

@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 import numpy as np
 
@@ -104,6 +105,17 @@ def plot(log: Path, figure: Path, touch: tuple[float, float]) -> dict[str, float
     fig.savefig(figure, dpi=110)
     plt.close(fig)
     return summary
+
+
+def add_command(subparsers: Any) -> None:
+    """``taskqp demo``: registered under ``taskqp.commands``."""
+    demo = subparsers.add_parser(
+        "demo", help="simulated Pepper over Zenoh: a scripted motion, one touch, log and plot"
+    )
+    demo.add_argument("--out", default="out/demo", help="folder for the log and the plot (default out/demo)")
+    demo.add_argument("--seed", type=int, default=0, help="the robot's encoder noise seed")
+    demo.add_argument("--record", metavar="FILE.mp4", help="also record a video of the robot")
+    demo.set_defaults(func=lambda args: run_demo(Path(args.out), seed=args.seed, record=args.record))
 
 
 def run_demo(out: Path, seed: int = 0, record: str | None = None) -> int:

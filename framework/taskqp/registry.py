@@ -20,6 +20,7 @@ GROUPS = {
     "plugins": "taskqp.plugins",
     "robots": "taskqp.robots",
     "interfaces": "taskqp.interfaces",
+    "commands": "taskqp.commands",  # functions adding a `taskqp` subcommand to an argparse subparsers
 }
 
 

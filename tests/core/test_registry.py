@@ -43,3 +43,31 @@ def test_broken_entry_point_names_its_provider(tmp_path: Path, monkeypatch: pyte
     reg = Registry.from_group("task", "taskqp.tasks")
     with pytest.raises(RegistryError, match="from 'vendor-broken' failed to load"):
         reg.load("broken")
+
+
+def test_third_party_command_joins_the_cli(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A package adds `taskqp hello` through `taskqp.commands`; taking a core name is refused."""
+    from taskqp.cli import main
+
+    (tmp_path / "vendor_cmd.py").write_text(
+        "def add(sub):\n"
+        "    p = sub.add_parser('hello')\n"
+        "    p.set_defaults(func=lambda args: print('hello from vendor') or 0)\n"
+    )
+    info = tmp_path / "vendor_cmd-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: vendor-cmd\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[taskqp.commands]\nhello = vendor_cmd:add\n")
+    monkeypatch.setattr(sys, "path", [str(tmp_path), *sys.path])
+    registry.cache_clear()
+    try:
+        assert main(["hello"]) == 0
+        assert "hello from vendor" in capsys.readouterr().out
+        (info / "entry_points.txt").write_text("[taskqp.commands]\nrun = vendor_cmd:add\n")
+        registry.cache_clear()
+        assert main(["robots"]) == 2
+        assert "command 'run' from 'vendor-cmd' would replace a core command" in capsys.readouterr().err
+    finally:
+        registry.cache_clear()

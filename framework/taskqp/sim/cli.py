@@ -30,8 +30,8 @@ def default_sim_config(robot: str) -> Path:
     return path
 
 
-def add_commands(subparsers: Any) -> None:
-    """Add ``sim`` and ``touch`` to the ``taskqp`` command's subparsers."""
+def add_sim_command(subparsers: Any) -> None:
+    """``taskqp sim``: registered under ``taskqp.commands`` like any third-party command."""
     sim = subparsers.add_parser(
         "sim",
         help="run the simulated robot process (MuJoCo) on Zenoh",
@@ -68,6 +68,9 @@ def add_commands(subparsers: Any) -> None:
     sim.add_argument("--duration", type=float, help="s of robot time, then exit")
     sim.add_argument("--max-cycles", type=int, help="control cycles, then exit")
 
+
+def add_touch_command(subparsers: Any) -> None:
+    """``taskqp touch``: registered under ``taskqp.commands``."""
     touch = subparsers.add_parser(
         "touch",
         help="push a link of a running robot process",

@@ -86,7 +86,9 @@ class ProxsuiteBackend(Backend):
         self._qp.solve()
         info = self._qp.results.info
         ok = info.status == self._solved
-        return SolverResult(self._qp.results.x.copy(), ok, "solved" if ok else info.status.name, int(info.iter))
+        return SolverResult(
+            self._qp.results.x.copy(), ok, "solved" if ok else info.status.name, int(info.iter)
+        )
 
 
 class DaqpBackend(Backend):
