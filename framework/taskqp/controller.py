@@ -257,7 +257,7 @@ class Controller:
             cols += [f"{prefix}.{j}" for j in joints]
         cols += [f"error.{name}" for name in self.tasks]
         cols += [f"active.{name}" for name in self.constraints]
-        cols += ["solver.ok", "solver.iterations", "solver.failures"]
+        cols += ["solver.ok", "solver.iterations", "solver.failures", "solver.relaxed_rows"]
         cols += [f"time.{s}" for s in STAGES]
         # Plugins' and the interface's own scalars, under "<plugin name>." and "interface.".
         self._log_sources: list[tuple[Plugin | RobotInterface, list[str]]] = [
@@ -288,7 +288,8 @@ class Controller:
         row[i] = 0.0 if self.solver_failed else 1.0
         row[i + 1] = last.iterations if last is not None else 0
         row[i + 2] = self.solver_failures
-        i += 3
+        row[i + 3] = self.qp.relaxed_rows
+        i += 4
         for s in STAGES:
             row[i] = self.timings[s]
             i += 1

@@ -79,3 +79,58 @@ def test_controller_holds_on_failure() -> None:
         ctrl.step()
     assert ctrl.solver_failed and ctrl.solver_failures == 3 and ctrl.last_error is not None
     assert np.array_equal(ctrl.q_d, held) and not np.any(ctrl.qdot_d)
+
+
+class Unreachable(Constraint):
+    """q̈₀ ≥ 1000 rad/s²: more than pepper's acceleration limit allows."""
+
+    max_rows = 1
+
+    def update(self, state: RobotState) -> ConstraintRows:
+        row = np.zeros((1, self.robot.nv))
+        row[0, 0] = 1.0
+        return ConstraintRows(matrix=row, row_lower=np.array([1000.0]), row_upper=np.array([1e20]))
+
+
+@pytest.mark.parametrize("backend", ["proxsuite", "daqp"])
+def test_a_row_beyond_the_box_asks_for_the_most_the_box_allows(backend: str) -> None:
+    from taskqp.constraints.joint_limits import JointLimits, JointLimitsConfig
+
+    model = robot("pepper")
+    limits = JointLimits(JointLimitsConfig(type="joint_limits"), model, 0.012)
+    unreachable = Unreachable(ConstraintConfig(type="unreachable"), model, 0.012)
+    qp = TaskQP([], [limits, unreachable], model.nv, SolverConfig(backend=backend))
+    x = qp.solve(RobotState(model))
+    assert qp.relaxed_rows == 1
+    assert x[0] == pytest.approx(qp.problem.upper[0], abs=1e-6)  # the box's edge, as close as it gets
+
+
+def test_starting_inside_the_safety_distance_holds_the_pairs() -> None:
+    """With a 5 cm margin, pepper's default posture has pairs inside d_s: the QP stays feasible and
+    no pair comes closer while a posture task moves the arms."""
+    config = ControllerConfig.model_validate(
+        {
+            "robot": "pepper",
+            "tasks": [
+                {
+                    "type": "posture",
+                    "stiffness": 20.0,
+                    "target": {"LShoulderRoll": 0.6, "RShoulderRoll": -0.6},
+                }
+            ],
+            "constraints": [{"type": "joint_limits"}, {"type": "self_collision", "margin": 0.05}],
+        }
+    )
+    ctrl = Controller(config, robot=robot("pepper"))
+    ctrl.start()
+    ctrl.step()
+    sc = ctrl.constraints["self_collision"]
+    start = sc.distances.copy()
+    inside = start < sc.d_s
+    assert inside.any()
+    worst = np.inf
+    for _ in range(300):
+        ctrl.step()
+        worst = min(worst, float(np.min(sc.distances[inside] - start[inside])))
+    assert ctrl.solver_failures == 0
+    assert worst > -1e-3, worst  # held within GJK's millimetre, never pushed closer

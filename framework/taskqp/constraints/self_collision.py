@@ -8,7 +8,8 @@ For a pair at distance d with witness points p₁, p₂ and normal n (from body 
 (the J̇q̇ term of d̈ is neglected, as in mc_rtc; n is coal's normal, from body 1 to body 2).
 ξ = 0 selects automatic damping: when the pair
 enters d_i, ξ = −ḋ (d_i − d_s)/(d − d_s) + offset, so the damper is satisfied on entry and the
-approach speed then decays with the distance. Rows exist only for pairs closer than d_i.
+approach speed then decays with the distance. Inside d_s a pair may not come closer (ḋ⁺ ≥ 0).
+Rows exist only for pairs closer than d_i.
 """
 
 from __future__ import annotations
@@ -30,7 +31,10 @@ Positive = Annotated[float, Field(gt=0)]
 
 class SelfCollisionConfig(ConstraintConfig):
     interaction_distance: Positive = 0.05  # m, d_i, for pairs that do not set their own
-    safety_distance: Annotated[float, Field(ge=0)] = 0.01  # m, d_s
+    safety_distance: Annotated[float, Field(ge=0)] = 0.01  # m, d_s, likewise
+    # m added to every pair's d_i and d_s, module-given ones included: clearance for a robot that
+    # lags its command (Pepper's arm is several degrees, i.e. centimetres, behind q_d).
+    margin: Annotated[float, Field(ge=0)] = 0.0
     damping: Annotated[float, Field(ge=0)] = 0.0  # ξ (m/s, multiplies a ratio of distances); 0: automatic
     damping_offset: Annotated[float, Field(ge=0)] = 0.1  # m/s added to automatic ξ (mc_rtc default)
 
@@ -59,8 +63,10 @@ class SelfCollision(Constraint):
         self.pairs = robot.collision_pairs
         n = len(self.pairs)
         self.max_rows = n
-        self.d_i = np.array([p.interaction_distance or config.interaction_distance for p in self.pairs])
-        self.d_s = np.array(
+        self.d_i = config.margin + np.array(
+            [p.interaction_distance or config.interaction_distance for p in self.pairs]
+        )
+        self.d_s = config.margin + np.array(
             [
                 p.safety_distance if p.safety_distance is not None else config.safety_distance
                 for p in self.pairs
@@ -121,5 +127,7 @@ class SelfCollision(Constraint):
             entering = xi == 0.0
             xi[entering] = automatic_damping(-d_dot[entering], span[entering], self.cfg.damping_offset)
             self._xi[active] = xi
-        lower = (-xi * span - d_dot) / self.timestep
+        # Inside d_s the pair is held (ḋ⁺ ≥ 0), not pushed apart: several pairs demanding separation
+        # within one step, under acceleration limits, make the QP infeasible; the tasks move it out.
+        lower = (-xi * np.maximum(span, 0.0) - d_dot) / self.timestep
         return ConstraintRows(matrix=jd, row_lower=lower, row_upper=self._upper[: active.size])

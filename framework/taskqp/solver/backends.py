@@ -27,7 +27,9 @@ class SolverConfig(BaseModel):
     backend: str = "proxsuite"
     regularization: float = Field(1e-6, ge=0)  # added to H's diagonal: keeps it positive definite
     eps_abs: float = Field(1e-8, gt=0)  # absolute tolerance (proxsuite's eps_abs, daqp's primal_tol)
-    max_iterations: int = Field(1000, gt=0)
+    # Warm-started solves take 2–10 iterations here; an infeasible problem runs to the limit, ~7 ms
+    # at 100 for pepper's 15 joints, which must stay under the control period.
+    max_iterations: int = Field(100, gt=0)
 
 
 class Backend(ABC):

@@ -42,6 +42,7 @@ class TaskQP:
         self.backend = make_backend(config, nv, start)
         self.constraint_rows: list[ConstraintRows] = []
         self.last: SolverResult | None = None
+        self.relaxed_rows = 0  # rows brought within the box's reach at the last build
 
     def build(self, state: RobotState) -> QPProblem:
         """Update every task and constraint at ``state`` and fill the problem buffers."""
@@ -76,7 +77,26 @@ class TaskQP:
                 block[used:] = 0.0
                 p.row_lower[rows.start + used : rows.stop] = -INFINITY
                 p.row_upper[rows.start + used : rows.stop] = INFINITY
+        self._relax_rows(p)
         return p
+
+    def _relax_rows(self, p: QPProblem) -> None:
+        """Bring each row's bounds within what the box can reach.
+
+        A row asking more than any q̈ in the box can give (a pair already inside its safety distance
+        with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
+        whole QP infeasible; it asks for the most the box allows instead, and is counted."""
+        if not p.m:
+            self.relaxed_rows = 0
+            return
+        at_upper, at_lower = p.C * p.upper, p.C * p.lower
+        reach_hi = np.maximum(at_upper, at_lower).sum(axis=1)
+        reach_lo = np.minimum(at_upper, at_lower).sum(axis=1)
+        too_high, too_low = p.row_lower > reach_hi, p.row_upper < reach_lo
+        self.relaxed_rows = int(np.count_nonzero(too_high) + np.count_nonzero(too_low))
+        if self.relaxed_rows:
+            np.minimum(p.row_lower, reach_hi, out=p.row_lower)
+            np.maximum(p.row_upper, reach_lo, out=p.row_upper)
 
     def solve(self, state: RobotState) -> np.ndarray:
         """q̈ (rad/s²) at ``state``; raises :class:`SolverError` carrying a copy of the problem on failure."""
