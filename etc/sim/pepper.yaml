@@ -1,6 +1,6 @@
 # The simulated Pepper: actuation and scene of taskqp.sim.SimRobot (schema: taskqp/sim/config.py).
-# "feasibility" = /work/shared/reference/observer-feasibility.md (a calibrated 5-joint Pepper-like arm);
-# "actuation" = /work/shared/reference/pepper-actuation-and-baselines.md §2. Each comment gives the
+# "feasibility" = ../shared/reference/observer-feasibility.md (a calibrated 5-joint Pepper-like arm);
+# "actuation" = ../shared/reference/pepper-actuation-and-baselines.md §2. Each comment gives the
 # default (d:) of the schema and why the value is what it is. Pepper's PD gains, friction, rotor
 # inertia and backlash are not published: the arm values are calibrated (docs/simulation.md).
 

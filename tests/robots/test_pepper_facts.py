@@ -1,4 +1,4 @@
-"""Pepper's model against the fact sheet (/work/shared/reference/pepper-model-facts.md).
+"""Pepper's model against the fact sheet (../shared/reference/pepper-model-facts.md).
 
 The numbers below are typed from the fact sheet (tables 2 and 3, sections 4 and 5); they are the reference,
 not the URDF. A torso-rooted model is built here from those tables, as the ROS URDF is, to check the
