@@ -18,11 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from taskqp.config import load_controller_config
-from taskqp.controller import Controller
 from taskqp.errors import InterfaceError
 from taskqp.sim.cli import etc_dir
-from taskqp.sim.scenario import Scenario
 
 DEG = 180.0 / np.pi
 ARM = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll")
@@ -119,6 +116,12 @@ def add_command(subparsers: Any) -> None:
 
 
 def run_demo(out: Path, seed: int = 0, record: str | None = None) -> int:
+    # Imported here: every `taskqp` command loads this module to add `demo`, and MuJoCo (under the
+    # scenario) must not be imported before `taskqp sim --record` has chosen its GL backend.
+    from taskqp.config import load_controller_config
+    from taskqp.controller import Controller
+    from taskqp.sim.scenario import Scenario
+
     etc = etc_dir()
     config, file = load_controller_config(etc / "demo.yaml")
     scenario_path = etc / "scenarios" / "demo_touch.yaml"

@@ -498,7 +498,8 @@ def test_self_collision_pairs_apart(model: pin.Model, urdf: Path, module: RobotM
 
 # --- MuJoCo and the generator ------------------------------------------------------------------------
 def test_mujoco_loads(model: pin.Model, urdf: Path) -> None:
-    mujoco = pytest.importorskip("mujoco")
+    import mujoco
+
     mj = mujoco.MjModel.from_xml_path(str(urdf))
     names = {mj.joint(i).name for i in range(mj.njnt)}
     assert names == set(ACTUATED)

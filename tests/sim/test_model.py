@@ -33,8 +33,6 @@ def _panda_config() -> SimConfig:
 
 @pytest.fixture(scope="module", params=["pepper", "panda"])
 def robot(request: pytest.FixtureRequest) -> tuple[RobotModule, SimModel, pin.Model]:
-    if request.param == "panda":
-        pytest.importorskip("cmeel")  # example-robot-data ships through cmeel
     module = load_robot_module(request.param)
     config = SimConfig.load(PEPPER_SIM) if request.param == "pepper" else _panda_config()
     return module, build_model(module, config), pin.buildModelFromUrdf(str(module.urdf_path))

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from taskqp.errors import ConfigError, TaskqpError
+from taskqp.errors import ConfigError
 from taskqp.robot.module import load_robot_module
 from taskqp.sim.config import Obstacle, SimConfig
 from taskqp.sim.robot import SimRobot
@@ -125,17 +125,13 @@ def test_unknown_link_is_a_config_error(tmp_path: Path) -> None:
         SimRobot(load_robot_module("pepper"), CONFIG, scenario=Scenario.load(path))
 
 
-def test_recorder_writes_mp4_or_says_why(tmp_path: Path) -> None:
+def test_recorder_writes_mp4(tmp_path: Path) -> None:
+    """Offscreen rendering works here (EGL, tests/conftest.py); where it does not, the robot process
+    says so and runs on (tests/sim/test_zenoh_e2e.py)."""
     from taskqp.sim.video import Recorder
 
     robot = SimRobot(load_robot_module("pepper"), CONFIG, scenario=Scenario.load(PUSH))
-    try:
-        recorder = Recorder(
-            robot.mj_model, robot.mj_data, tmp_path / "push.mp4", every=2, width=160, height=120
-        )
-    except TaskqpError as exc:
-        assert "\n" not in str(exc) and str(exc).startswith("video: ")
-        pytest.skip(str(exc))
+    recorder = Recorder(robot.mj_model, robot.mj_data, tmp_path / "push.mp4", every=2, width=160, height=120)
     with recorder:
         for _ in range(6):
             robot.step(robot.default_q)

@@ -546,3 +546,53 @@ def test_default_sessions_use_loopback_only() -> None:
     assert ("tcp", "127.0.0.1", port) in sockets, sockets
     assert sockets and all(address in ("127.0.0.1", "::ffff:127.0.0.1") for _, address, _ in sockets), sockets
     assert not any(proto.startswith("udp") for proto, _, _ in sockets), sockets
+
+
+def test_record_without_rendering_says_so_and_serves_on(tmp_path: Path) -> None:
+    """`--record` where offscreen rendering cannot work (here: OSMesa, not installed) prints one line
+    and the robot process serves its cycles anyway."""
+    import os
+
+    from tests.sim.conftest import free_port
+
+    port = free_port()
+    video = tmp_path / "never.mp4"
+    env = {**os.environ, "MUJOCO_GL": "osmesa"}
+    sim = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "taskqp.cli",
+            "sim",
+            "pepper",
+            "--port",
+            str(port),
+            "--max-cycles",
+            "3",
+            "--record",
+            str(video),
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        robot = load_robot("pepper")
+        config = ZenohInterface.Config(type="zenoh", endpoint=f"tcp/127.0.0.1:{port}")
+        interface = ZenohInterface(config, robot.joint_names, DT, robot)
+        sensors = interface.start(robot.default_q)
+        zeros = np.zeros(robot.nv)
+        for _ in range(3):
+            interface.write(Command(sensors.q, zeros, zeros, sensors.seq))
+            sensors = interface.read()
+        interface.stop()
+        _, err = sim.communicate(timeout=30)
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+            sim.wait()
+    assert sim.returncode == 0, err
+    assert sensors.seq == 3
+    notes = [line for line in err.splitlines() if "not recording" in line]
+    assert len(notes) == 1 and "MUJOCO_GL=osmesa" in notes[0], err
+    assert "Traceback" not in err and not video.exists()

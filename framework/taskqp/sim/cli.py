@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -97,9 +98,26 @@ def add_touch_command(subparsers: Any) -> None:
     touch.set_defaults(func=_cmd_touch)
 
 
+# Renders one frame offscreen: run in a child, because a GL backend that cannot load breaks MuJoCo's
+# import for the whole process, physics included.
+_RENDER_PROBE = "import mujoco; mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8).render()"
+
+
+def _rendering_problem() -> str | None:
+    """Why offscreen rendering fails here (None if it works), with MUJOCO_GL defaulting to EGL."""
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless; MuJoCo reads it once, at import
+    probe = subprocess.run([sys.executable, "-c", _RENDER_PROBE], capture_output=True, text=True, timeout=60)
+    if probe.returncode == 0:
+        return None
+    lines = probe.stderr.strip().splitlines() or ["the renderer exited with code " + str(probe.returncode)]
+    return f"video: cannot render offscreen with MUJOCO_GL={os.environ['MUJOCO_GL']}: {lines[-1]}"
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
-    if args.record:  # offscreen rendering works headless with EGL; MuJoCo reads this once, at import
-        os.environ.setdefault("MUJOCO_GL", "egl")
+    if args.record and (problem := _rendering_problem()) is not None:
+        print(f"taskqp sim: not recording: {problem}", file=sys.stderr, flush=True)
+        del os.environ["MUJOCO_GL"]  # physics needs no GL: import MuJoCo without the broken backend
+        args.record = None
     from taskqp.robot.module import load_robot_module
     from taskqp.sim.config import SimConfig
     from taskqp.sim.process import ProcessOptions, RobotProcess, install_signal_handlers

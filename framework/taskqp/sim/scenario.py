@@ -8,14 +8,17 @@ the link), starting at ``onset`` s after reset, for ``duration`` s, ramped linea
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from taskqp.errors import ConfigError
 from taskqp.sim.config import Obstacle
 from taskqp.yamlio import read_yaml, validate
+
+if TYPE_CHECKING:  # scenarios are read where no MuJoCo is needed (taskqp demo's controller side)
+    import mujoco
 
 Vec3 = tuple[float, float, float]
 
