@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 from collections.abc import Sequence
-from types import FrameType
 from typing import Any
 
 from taskqp.errors import TaskqpError
+from taskqp.stopping import stop_on_signals
 
 EXIT_USAGE = 2
 
@@ -19,14 +18,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from taskqp.controller import Controller
 
     controller = Controller.from_yaml(args.config, log_path=args.log)
-    stop = {"requested": False}
-
-    def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop["requested"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    steps = controller.run(args.duration, should_stop=lambda: stop["requested"])
+    with stop_on_signals() as stop_requested:
+        steps = controller.run(args.duration, should_stop=stop_requested)
     errors = ", ".join(f"{n}={t.error_norm():.4g}" for n, t in controller.tasks.items())
     print(
         f"ran {steps} steps ({steps * controller.dt:.3f} s) on {controller.robot.module.name}; "

@@ -8,27 +8,21 @@ waited for before the demo returns.
 from __future__ import annotations
 
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import numpy as np
 
 from taskqp.errors import InterfaceError
 from taskqp.sim.cli import etc_dir
+from taskqp.stopping import stop_on_signals
+from taskqp.zenoh_config import free_loopback_port
 
 DEG = 180.0 / np.pi
 ARM = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def start_robot_process(port: int, scenario: Path, seed: int, record: str | None) -> subprocess.Popen[bytes]:
@@ -126,32 +120,26 @@ def run_demo(out: Path, seed: int = 0, record: str | None = None) -> int:
     config, file = load_controller_config(etc / "demo.yaml")
     scenario_path = etc / "scenarios" / "demo_touch.yaml"
     touch = Scenario.load(scenario_path).touches[0]
-    port = free_port()
+    port = free_loopback_port()
     config = config.model_copy(
         update={"interface": {**config.interface, "endpoint": f"tcp/127.0.0.1:{port}"}}
     )
     out.mkdir(parents=True, exist_ok=True)
     log = out / "demo.parquet"
-    stop = {"requested": False}
-
-    def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop["requested"] = True
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    robot = start_robot_process(port, scenario_path, seed, record)
-    started = time.perf_counter()
-    try:
-        controller = Controller(config, file=file, log_path=str(log))
-        steps = controller.run(should_stop=lambda: stop["requested"] or robot.poll() is not None)
-    except InterfaceError:
-        if robot.poll() is not None:
-            raise InterfaceError(f"the robot process exited with code {robot.returncode}") from None
-        raise
-    finally:
-        stop_robot_process(robot)
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-    if stop["requested"]:
+    with stop_on_signals() as stop_requested:
+        robot = start_robot_process(port, scenario_path, seed, record)
+        started = time.perf_counter()
+        try:
+            controller = Controller(config, file=file, log_path=str(log))
+            steps = controller.run(should_stop=lambda: stop_requested() or robot.poll() is not None)
+        except InterfaceError:
+            if robot.poll() is not None:
+                raise InterfaceError(f"the robot process exited with code {robot.returncode}") from None
+            raise
+        finally:
+            stop_robot_process(robot)
+        interrupted = stop_requested()
+    if interrupted:
         print("taskqp demo: interrupted; robot process stopped", file=sys.stderr)
         return 130
     wall = time.perf_counter() - started

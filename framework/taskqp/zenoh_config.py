@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import re
+import socket
 from pathlib import Path
 from typing import Any, Literal
 
@@ -23,6 +24,13 @@ DEFAULT_ENDPOINT = f"tcp/127.0.0.1:{DEFAULT_PORT}"
 
 # Retry quickly so that whichever end starts first, the link is up a fraction of a second after the other.
 _RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
+
+
+def free_loopback_port() -> int:
+    """A TCP port on 127.0.0.1 nobody listens on now: runs side by side must not share 7447."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
 
 
 def default_config(role: Role, endpoint: str = DEFAULT_ENDPOINT) -> dict[str, Any]:

@@ -11,11 +11,13 @@ from taskqp.errors import RegistryError
 from taskqp.registry import Registry, registry
 
 
-def make_dist(root: Path, name: str, entry: str) -> None:
+def make_dist(root: Path, name: str, entry: str, group: str = "taskqp.tasks") -> Path:
+    """A real installed distribution (a dist-info folder) declaring one entry point."""
     info = root / f"{name.replace('-', '_')}-1.0.dist-info"
-    info.mkdir(parents=True)
+    info.mkdir(parents=True, exist_ok=True)
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text(f"[taskqp.tasks]\n{entry}\n")
+    (info / "entry_points.txt").write_text(f"[{group}]\n{entry}\n")
+    return info
 
 
 def test_duplicate_task_names_both_providers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -56,16 +58,13 @@ def test_third_party_command_joins_the_cli(
         "    p = sub.add_parser('hello')\n"
         "    p.set_defaults(func=lambda args: print('hello from vendor') or 0)\n"
     )
-    info = tmp_path / "vendor_cmd-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: vendor-cmd\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text("[taskqp.commands]\nhello = vendor_cmd:add\n")
+    make_dist(tmp_path, "vendor-cmd", "hello = vendor_cmd:add", group="taskqp.commands")
     monkeypatch.setattr(sys, "path", [str(tmp_path), *sys.path])
     registry.cache_clear()
     try:
         assert main(["hello"]) == 0
         assert "hello from vendor" in capsys.readouterr().out
-        (info / "entry_points.txt").write_text("[taskqp.commands]\nrun = vendor_cmd:add\n")
+        make_dist(tmp_path, "vendor-cmd", "run = vendor_cmd:add", group="taskqp.commands")
         registry.cache_clear()
         assert main(["robots"]) == 2
         assert "command 'run' from 'vendor-cmd' would replace a core command" in capsys.readouterr().err

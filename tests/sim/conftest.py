@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import signal
-import socket
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
@@ -18,15 +17,9 @@ import pytest
 from taskqp.interfaces.base import Sensors
 from taskqp.interfaces.zenoh import ZenohInterface
 from taskqp.robot.model import load_robot
+from taskqp.zenoh_config import free_loopback_port
 
 DT = 0.012
-
-
-def free_port() -> int:
-    """A loopback TCP port nobody listens on (parallel test runs must not share 7447)."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def sim_joint_names() -> list[str]:
@@ -59,7 +52,7 @@ def spawn_robot(tmp_path: Path) -> Iterator[Callable[..., RobotProc]]:
     procs: list[RobotProc] = []
 
     def spawn(*args: str) -> RobotProc:
-        port = free_port()
+        port = free_loopback_port()
         log = tmp_path / f"robot-{port}.log"
         with log.open("wb") as out:
             popen = subprocess.Popen(

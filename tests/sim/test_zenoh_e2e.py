@@ -532,9 +532,9 @@ def _own_sockets() -> list[tuple[str, str, int]]:
 def test_default_sessions_use_loopback_only() -> None:
     """The default robot and controller sessions bind nothing but 127.0.0.1 (no multicast scouting,
     no listener on every interface)."""
-    from tests.sim.conftest import free_port
+    from taskqp.zenoh_config import free_loopback_port
 
-    port = free_port()
+    port = free_loopback_port()
     robot = open_session("robot", port=port)
     controller = open_session("controller", port=port)
     try:
@@ -553,9 +553,9 @@ def test_record_without_rendering_says_so_and_serves_on(tmp_path: Path) -> None:
     and the robot process serves its cycles anyway."""
     import os
 
-    from tests.sim.conftest import free_port
+    from taskqp.zenoh_config import free_loopback_port
 
-    port = free_port()
+    port = free_loopback_port()
     video = tmp_path / "never.mp4"
     env = {**os.environ, "MUJOCO_GL": "osmesa"}
     sim = subprocess.Popen(
