@@ -157,6 +157,11 @@ class ZenohInterface(RobotInterface):
             values[f"truth.contact.{link}"] = float(np.linalg.norm(contact))
         return values
 
+    @property
+    def truth(self) -> p.TruthMsg | None:
+        """The ground truth of the cycle last read (with ``truth``; None if not asked for or missed)."""
+        return self._truth if self.cfg.truth else None
+
     def log_values(self) -> dict[str, float]:
         """Safety counters and link latency of the robot process; with ``truth``, what really happened:
         true link angles (rad), motor torques (N·m), and per link the external and contact force (N)."""

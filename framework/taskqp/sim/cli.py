@@ -65,6 +65,7 @@ def add_sim_command(subparsers: Any) -> None:
         help="record a video, a frame every 4 cycles (~50 ms each: slows lockstep, overruns "
         "realtime); renders through EGL unless MUJOCO_GL says otherwise",
     )
+    sim.add_argument("--name", help="key prefix taskqp/<name>/ (default: the robot module's name)")
     sim.add_argument("--seed", type=int, default=0, help="encoder noise seed (default 0)")
     sim.add_argument("--duration", type=float, help="s of robot time, then exit")
     sim.add_argument("--max-cycles", type=int, help="control cycles, then exit")
@@ -139,7 +140,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     try:
         lower, upper = robot.sim_model.lower, robot.sim_model.upper
         initial = np.clip([module.default_posture.get(n, 0.0) for n in robot.joint_names], lower, upper)
-        process = RobotProcess(robot, module.name, session, options, recorder, initial_q=initial)
+        process = RobotProcess(robot, args.name or module.name, session, options, recorder, initial_q=initial)
         install_signal_handlers(process)
         process.run()
     finally:
