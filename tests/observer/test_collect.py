@@ -169,3 +169,29 @@ def test_external_joint_torque_matches_mujoco() -> None:
             for _ in range(10):
                 sim.step(q0)
     assert checked == 9
+
+
+def test_touch_scenario_keeps_and_labels_pushes(tmp_path: Path) -> None:
+    out = tmp_path / "touch"
+    collect(out, "--scenario", "touch", "--duration", "30")
+    table, manifest = read_dataset(out)
+    pushes = manifest["pushes"]
+    assert len(pushes) >= 3 and manifest["dropped_contact"] == 0
+    push_id, link = np.asarray(table["push_id"]), np.asarray(table["push_link"])
+    force = np.asarray(table["push_force"])
+    tau_ext = np.column_stack([np.asarray(table[f"tau_ext.{j}"]) for j in ARM_JOINTS])
+    pushed = push_id >= 0
+    assert np.all(np.asarray(table["contact"])[pushed])  # a push is a (non-self) contact, kept
+    assert np.all(tau_ext[~pushed & ~np.asarray(table["contact"])] == 0.0)
+    seen = 0
+    for push in pushes:
+        rows = pushed & (push_id == push["push_id"])
+        if not rows.any():
+            continue  # sent at the very end
+        seen += 1
+        assert set(link[rows]) == {push["link"]}
+        assert force[rows].max() == pytest.approx(push["level"], rel=1e-9)  # full force reached
+        # as long as the push lasts, within a cycle (the robot applies it at its next cycle)
+        assert abs(rows.sum() * manifest["dt"] - push["duration"]) <= 2 * manifest["dt"]
+        assert np.abs(tau_ext[rows]).max() > 0.01
+    assert seen >= 3

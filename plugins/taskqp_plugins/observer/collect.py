@@ -197,6 +197,9 @@ def _supervise(plans: list[Plan], manifest: dataset.Manifest, total: int, progre
             file=sys.stderr,
         )
         return 130 if failure == "interrupted" else 2
+    pushes = [push | {"worker": w} for w, d in sorted(done.items()) for push in d.pop("push_log")]
+    if pushes:  # push_id and worker identify a push's rows (``worker_of(episode)``)
+        manifest.data["pushes"] = pushes
     stats = _summary(done, wall)
     manifest.data["collection"] = stats
     from taskqp.robot.model import load_robot
@@ -566,6 +569,7 @@ class Worker:
         stats["retargets"] = int(generator.retargets)
         stats["setpoints"] = int(generator.changes)
         stats["pushes"] = pusher.count if pusher is not None else 0
+        stats["push_log"] = pusher.log if pusher is not None else []
         return stats
 
     def _flush(self, shard: _ShardBuffer, index: int, dropped: int) -> None:
@@ -657,6 +661,7 @@ class _Pusher:
         self.active: tuple[int, str] | None = None  # (push id, link) of the push last sent
         self._busy_until = 1.0  # s: no push before, nor during a push and its gap
         self.count = 0
+        self.log: list[dict[str, Any]] = []  # every push sent (the manifest's "pushes")
         self._draw()
 
     def _draw(self) -> None:
@@ -683,6 +688,20 @@ class _Pusher:
         msg = self.p.TouchMsg(self._link, np.array(self._point), self._force, duration, self._ramp)
         self.publisher.put(self.p.encode_touch(msg, seq=self.count))
         self.active = (self.count, self._link)
+        self.log.append(
+            {
+                "push_id": self.count,
+                "link": self._link,
+                "point": list(self._point),
+                "force": self._force.tolist(),
+                "level": float(np.linalg.norm(self._force)),
+                "ramp": self._ramp,
+                "hold": self._hold,
+                "duration": duration,
+                "still": self._still,
+                "sent_at": now,
+            }
+        )
         self.count += 1
         self._busy_until = now + duration + self.plan.gap
         self._draw()

@@ -58,7 +58,7 @@ SCENARIOS = {
         CollectScenario(
             "touch",
             "pushes of 2-20 N on hand, forearm and upper arm, on a still and a moving arm",
-            15 * 60.0,
+            30 * 60.0,
             30_000,
             hold=(2.5, 4.0),
             pushes=PushPlan(),
