@@ -131,3 +131,14 @@ def test_live_features_equal_feature_matrix_on_the_stored_data(live_dataset: Pat
     for j in arm:
         eps = np.asarray(table[f"q_d.{j}"]) - np.asarray(table[f"q.{j}"])
         np.testing.assert_array_equal(np.asarray(table[f"eps.{j}"]), eps)
+
+
+def test_each_kind_alone_equals_its_column_among_all() -> None:
+    """A builder asked for one kind computes it as the builder asked for every kind does."""
+    rng = np.random.default_rng(1)
+    rows = [tuple(rng.normal(size=5)) for _ in range(40)]
+    every = [f"A.{k}" for k in (*INSTANT_KINDS, *HISTORY_KINDS)]
+    full = _push_all(FeatureBuilder(every, ARM, DT, measurement_offset=2), rows)
+    for i, name in enumerate(every):
+        alone = _push_all(FeatureBuilder([name], ARM, DT, measurement_offset=2), rows)
+        np.testing.assert_array_equal(alone[:, 0], full[:, i], err_msg=name)

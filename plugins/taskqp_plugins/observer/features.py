@@ -59,7 +59,7 @@ class FeatureBuilder:
 
     ``push`` takes arm-joint-ordered vectors of what the controller has at that cycle and returns the
     row in ``names`` order. History before the first push is taken equal to the first values (a robot
-    at rest), so a row exists from the first cycle on.
+    at rest), so a row exists from the first cycle on. Only the history the names need is kept.
     """
 
     def __init__(
@@ -78,15 +78,21 @@ class FeatureBuilder:
         kinds = sorted({kind for _, kind in parsed}, key=KINDS.index)
         if "eps_lag" in kinds and measurement_offset is None:
             raise ValueError("feature eps_lag needs measurement_offset (the robot's latency_cycles + 1)")
-        self._offset = measurement_offset or 0
-        self._kinds = kinds
-        self._slot = {kind: i for i, kind in enumerate(kinds)}
+        self.measurement_offset = measurement_offset or 0
+        self.needs_q = "eps_lag" in kinds
+        slot = {kind: i for i, kind in enumerate(kinds)}
         # Row = table.ravel()[_take], the table being (kinds, joints).
-        self._take = np.array([self._slot[k] * n + self.arm_joints.index(j) for j, k in parsed], dtype=int)
+        self._take = np.array([slot[k] * n + self.arm_joints.index(j) for j, k in parsed], dtype=int)
         self._table = np.zeros((len(kinds), n))
+        self._rows = {kind: self._table[i] for kind, i in slot.items()}  # views
+        self._lags = [
+            (kind, kind.startswith("tau"), int(kind.rpartition("_lag")[2]))
+            for kind in kinds
+            if "_lag" in kind and kind != "eps_lag"
+        ]
         self._window = max(1, round(SIGN_WINDOW / dt))
-        self._depth = max(max(LAGS), self._window, self._offset) + 1  # cycles of history kept
-        self._needs_q = "eps_lag" in kinds
+        self._depth = max(max(LAGS), self._window, self.measurement_offset) + 1  # cycles of history kept
+        self._kinds = set(kinds)
         self.reset()
 
     def reset(self) -> None:
@@ -95,11 +101,13 @@ class FeatureBuilder:
 
     def _start(self, q_d: np.ndarray, qdot_d: np.ndarray, tau_d: np.ndarray) -> None:
         depth = self._depth
-        self._tau = np.tile(tau_d, (depth, 1))  # ring buffers, row i = cycle (count − i) mod depth
+        self._tau = np.tile(tau_d, (depth, 1))  # ring buffers: row c mod depth holds cycle c
         self._qdot = np.tile(qdot_d, (depth, 1))
         self._q_d = np.tile(q_d, (depth, 1))
-        self._tau_sign = np.tile(np.sign(tau_d), (depth, 1))
-        self._last_tau_sign = np.sign(tau_d)
+        sign = np.sign(tau_d)
+        self._tau_sign = np.tile(sign, (depth, 1))
+        self._sign_sum = np.zeros_like(sign)  # Σ sign(τ_d) over the window, kept as a running sum
+        self._last_tau_sign = sign.copy()
         self._last_qdot_sign = np.sign(qdot_d)
         self._since_flip = np.full(len(tau_d), FLIP_CAP)
         self._reversal_q = q_d.copy()
@@ -114,49 +122,54 @@ class FeatureBuilder:
     ) -> np.ndarray:
         """The feature row (float64, ``names`` order) of this cycle; ``q_measured`` (the encoders
         read at this cycle, rad) is needed for ``eps_lag`` only."""
-        if self._count == 0:
+        count = self._count
+        if count == 0:
             self._start(q_d, qdot_d, tau_d)
-        depth, now = self._depth, self._count % self._depth
+        depth, kinds, rows = self._depth, self._kinds, self._rows
+        now = count % depth
         self._tau[now] = tau_d
         self._qdot[now] = qdot_d
         self._q_d[now] = q_d
-        sign = np.sign(tau_d)
-        self._tau_sign[now] = sign
-        flipped = (sign != 0) & (sign != self._last_tau_sign) & (self._last_tau_sign != 0)
-        self._since_flip = np.where(flipped, 0.0, np.minimum(self._since_flip + self.dt, FLIP_CAP))
-        self._last_tau_sign = np.where(sign != 0, sign, self._last_tau_sign)
-        vsign = np.sign(qdot_d)
-        reversed_ = (vsign != 0) & (vsign != self._last_qdot_sign) & (self._last_qdot_sign != 0)
-        self._reversal_q = np.where(reversed_, q_d, self._reversal_q)
-        self._last_qdot_sign = np.where(vsign != 0, vsign, self._last_qdot_sign)
-        table, slot = self._table, self._slot
-        for kind, i in slot.items():
-            if kind == "qdot_d":
-                table[i] = qdot_d
-            elif kind == "qddot_d":
-                table[i] = qddot_d
-            elif kind == "tau_d":
-                table[i] = tau_d
-            elif kind.startswith(("tau_d_lag", "qdot_d_lag")):
-                base, _, lag = kind.rpartition("_lag")
-                past = (self._count - min(int(lag), self._count)) % depth
-                table[i] = (self._tau if base == "tau_d" else self._qdot)[past]
-            elif kind == "tau_sign_mean":
-                rows = min(self._count + 1, self._window)
-                table[i] = self._tau_sign[[(self._count - j) % depth for j in range(rows)]].mean(axis=0)
-            elif kind == "t_since_tau_flip":
-                table[i] = self._since_flip
-            elif kind == "travel_since_reversal":
-                table[i] = np.abs(q_d - self._reversal_q)
-            else:  # eps_lag
-                if q_measured is None:
-                    raise ValueError("feature eps_lag needs q_measured at every push")
-                if self._count >= self._offset:
-                    table[i] = self._q_d[(self._count - self._offset) % depth] - q_measured
-                else:
-                    table[i] = 0.0  # no answered command yet
-        self._count += 1
-        return table.ravel()[self._take]
+        if "qdot_d" in kinds:
+            rows["qdot_d"][:] = qdot_d
+        if "qddot_d" in kinds:
+            rows["qddot_d"][:] = qddot_d
+        if "tau_d" in kinds:
+            rows["tau_d"][:] = tau_d
+        for kind, of_tau, lag in self._lags:
+            rows[kind][:] = (self._tau if of_tau else self._qdot)[(count - min(lag, count)) % depth]
+        if "tau_sign_mean" in kinds or "t_since_tau_flip" in kinds:
+            sign = np.sign(tau_d)
+            if count >= self._window:  # the sign leaving the window
+                self._sign_sum -= self._tau_sign[(count - self._window) % depth]
+            self._tau_sign[now] = sign
+            self._sign_sum += sign
+            if "tau_sign_mean" in kinds:
+                np.divide(self._sign_sum, min(count + 1, self._window), out=rows["tau_sign_mean"])
+            if "t_since_tau_flip" in kinds:
+                since = self._since_flip
+                since += self.dt
+                np.minimum(since, FLIP_CAP, out=since)
+                np.copyto(since, 0.0, where=sign * self._last_tau_sign < 0)  # signs in {−1, 0, 1}
+                np.copyto(self._last_tau_sign, sign, where=sign != 0)
+                rows["t_since_tau_flip"][:] = since
+        if "travel_since_reversal" in kinds:
+            vsign = np.sign(qdot_d)
+            np.copyto(self._reversal_q, q_d, where=vsign * self._last_qdot_sign < 0)
+            np.copyto(self._last_qdot_sign, vsign, where=vsign != 0)
+            row = rows["travel_since_reversal"]
+            np.subtract(q_d, self._reversal_q, out=row)
+            np.abs(row, out=row)
+        if "eps_lag" in kinds:
+            if q_measured is None:
+                raise ValueError("feature eps_lag needs q_measured at every push")
+            offset = self.measurement_offset
+            if count >= offset:
+                rows["eps_lag"][:] = self._q_d[(count - offset) % depth] - q_measured
+            else:
+                rows["eps_lag"][:] = 0.0  # no answered command yet
+        self._count = count + 1
+        return self._table.ravel()[self._take]
 
 
 def _column(frame: Any, name: str) -> np.ndarray:
@@ -181,18 +194,17 @@ def feature_matrix(
         for kind in ("q_d", "qdot_d", "qddot_d", "tau_d", "q")
     }
     episode = np.asarray(frame["episode"])
-    rows = len(episode)
-    out = np.empty((rows, len(builder.names)))
-    offset = builder._offset
+    out = np.empty((len(episode), len(builder.names)))
+    offset, needs_q = builder.measurement_offset, builder.needs_q
+    starts = np.r_[True, episode[1:] != episode[:-1]] if len(episode) else np.zeros(0, dtype=bool)
     start = 0
-    for r in range(rows):
-        if r == 0 or episode[r] != episode[r - 1]:
+    q = cols["q"]
+    rows = zip(cols["q_d"], cols["qdot_d"], cols["qddot_d"], cols["tau_d"], strict=True)
+    for r, (q_d, qdot_d, qddot_d, tau_d) in enumerate(rows):
+        if starts[r]:
             builder.reset()
             start = r
-        measured = cols["q"][r - offset] if r - offset >= start else None
-        if builder._needs_q and measured is None:
-            measured = cols["q_d"][r]  # unused: eps_lag is 0 until a command has been answered
-        out[r] = builder.push(
-            cols["q_d"][r], cols["qdot_d"][r], cols["qddot_d"][r], cols["tau_d"][r], measured
-        )
+        # the encoders of cycle r are the reading stored with row r − offset; before: unused (eps_lag 0)
+        measured = (q[r - offset] if r - offset >= start else q_d) if needs_q else None
+        out[r] = builder.push(q_d, qdot_d, qddot_d, tau_d, measured)
     return out
