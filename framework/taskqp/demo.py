@@ -25,25 +25,14 @@ DEG = 180.0 / np.pi
 ARM = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll")
 
 
-def start_robot_process(port: int, scenario: Path, seed: int, record: str | None) -> subprocess.Popen[bytes]:
-    """``taskqp sim pepper --lockstep`` in its own process group (a terminal's Ctrl+C reaches us, not it)."""
-    command = [
-        sys.executable,
-        "-m",
-        "taskqp.cli",
-        "sim",
-        "pepper",
-        "--lockstep",
-        "--port",
-        str(port),
-        "--seed",
-        str(seed),
-        "--scenario",
-        str(scenario),
-    ]
-    if record:
-        command += ["--record", record]
-    return subprocess.Popen(command, start_new_session=True)
+def start_robot_process(
+    port: int, seed: int, *args: str, new_session: bool = True, **popen: Any
+) -> subprocess.Popen[bytes]:
+    """``taskqp sim pepper --lockstep --port PORT --seed SEED *args``, by default in its own process
+    group (a terminal's Ctrl+C reaches us, not it); ``popen``: more ``subprocess.Popen`` arguments."""
+    command = [sys.executable, "-m", "taskqp.cli", "sim", "pepper", "--lockstep", "--port", str(port)]
+    command += ["--seed", str(seed), *args]
+    return subprocess.Popen(command, start_new_session=new_session, **popen)
 
 
 def stop_robot_process(process: subprocess.Popen[bytes], grace: float = 5.0) -> None:
@@ -127,7 +116,9 @@ def run_demo(out: Path, seed: int = 0, record: str | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log = out / "demo.parquet"
     with stop_on_signals() as stop_requested:
-        robot = start_robot_process(port, scenario_path, seed, record)
+        robot = start_robot_process(
+            port, seed, "--scenario", str(scenario_path), *(("--record", record) if record else ())
+        )
         started = time.perf_counter()
         try:
             controller = Controller(config, file=file, log_path=str(log))

@@ -121,9 +121,9 @@ def test_coverage_detects_a_ratchet() -> None:
     steps = np.abs(rng.normal(0, 0.002, 5000))
     ratchet = np.minimum(np.cumsum(steps), 1.5)
     assert joint_coverage(ratchet, 0.0, 1.56, 0.012)["ratchets"]
-    free = 0.78 + 0.7 * np.sin(np.linspace(0, 40, 5000))
+    free = 0.78 + 0.77 * np.sin(np.linspace(0, 40, 5000))
     figures = coverage_report({"q_d.J": free}, ["J"], {"J": (0.0, 1.56)}, 0.012)["J"]
-    assert not figures["ratchets"] and figures["covered"] > 0.9
+    assert not figures["ratchets"] and figures["covered"] >= 0.95
 
 
 def test_bad_arguments_exit_2_with_one_line(tmp_path: Path) -> None:

@@ -308,7 +308,7 @@ class Worker:
         self.scenario: CollectScenario = SCENARIOS[plan.scenario]
 
     def run(self) -> dict[str, Any]:
-        from taskqp.demo import stop_robot_process
+        from taskqp.demo import start_robot_process, stop_robot_process
         from taskqp.zenoh_config import free_loopback_port
 
         plan = self.plan
@@ -317,23 +317,11 @@ class Worker:
         logs = plan.out / "logs"
         logs.mkdir(exist_ok=True)
         with (logs / f"robot-w{plan.worker}.log").open("wb") as log:
-            robot = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "taskqp.cli",
-                    "sim",
-                    "pepper",
-                    "--lockstep",
-                    "--port",
-                    str(port),
-                    "--seed",
-                    str(plan.seed),
-                    "--name",
-                    self.name,
-                    "--config",
-                    str(plan.sim_config),
-                ],
+            robot = start_robot_process(
+                port,
+                plan.seed,
+                *("--name", self.name, "--config", str(plan.sim_config)),
+                new_session=False,  # killing the collector's process group ends its robots too
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 preexec_fn=_die_with_parent,
