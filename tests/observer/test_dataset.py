@@ -110,3 +110,24 @@ def test_bad_datasets_are_refused_with_one_line(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="no shards yet") as info:
         read_dataset(tmp_path)
     assert "\n" not in str(info.value)
+
+
+def test_ctrl_c_stops_the_collection_keeping_its_shards(tmp_path: Path) -> None:
+    """Ctrl+C reaches the whole process group (collector, workers, robots): exit 130, one line."""
+    out = tmp_path / "data"
+    process = _start_collection(out)
+    try:
+        _wait_for_shards(out, 2, process)
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+        assert process.returncode == 130, err
+        lines = err.decode().strip().splitlines()
+        assert len(lines) == 1 and "interrupted" in lines[0] and "complete shards kept" in lines[0], lines
+        deadline = time.monotonic() + 30
+        while _group_alive(process.pid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not _group_alive(process.pid)
+    finally:
+        if _group_alive(process.pid):
+            os.killpg(process.pid, signal.SIGKILL)
+    _check_readable(out)

@@ -30,6 +30,7 @@ import numpy as np
 
 import taskqp
 from taskqp.errors import ConfigError, TaskqpError
+from taskqp.stopping import stop_on_signals
 from taskqp_plugins.observer import dataset
 from taskqp_plugins.observer.scenarios import SCENARIOS, CollectScenario
 
@@ -150,45 +151,48 @@ def _supervise(plans: list[Plan], manifest: dataset.Manifest, total: int, progre
         ctx.Process(target=_worker_main, args=(plan, messages, os.getpid()), daemon=True) for plan in plans
     ]
     started = time.perf_counter()
-    for process in workers:
-        process.start()
     bar = tqdm(total=total, unit="row", disable=not progress, smoothing=0.05)
     done: dict[int, dict[str, Any]] = {}
     failure: str | None = None
     latencies: set[tuple[int, str]] = set()
-    try:
-        while len(done) + (failure is not None) < len(workers) and failure is None:
-            try:
-                kind, worker, payload = messages.get(timeout=1.0)
-            except queue.Empty:
-                dead = [p for i, p in enumerate(workers) if i not in done and not p.is_alive()]
-                if dead:
-                    failure = f"worker exited with code {dead[0].exitcode} without reporting"
-                continue
-            if kind == "progress":
-                bar.update(payload)
-            elif kind == "latency":
-                latencies.add(payload)
-                if len({lat for lat, _ in latencies}) > 1:
-                    failure = f"robot processes report different latencies: {sorted(latencies)}"
-                manifest.data["latency_cycles"], manifest.data["latency_source"] = payload
-                manifest.data["measurement_offset"] = payload[0] + 1
-                manifest.save()
-            elif kind == "shard":
-                manifest.data["dropped_contact"] += payload["dropped_contact"]
-                manifest.add_shard(payload)
-            elif kind == "done":
-                done[worker] = payload
-            elif kind == "error":
-                failure = f"worker {worker}: {payload}"
-    except KeyboardInterrupt:
-        failure = "interrupted"
-    finally:
-        bar.close()
+    # Ctrl+C (which also reaches the robot processes, in our process group) or SIGTERM: stop, keep the
+    # shards listed so far.
+    with stop_on_signals() as stop_requested:
         for process in workers:
-            if process.is_alive() and failure is not None:
-                process.terminate()
-            process.join(30)
+            process.start()
+        try:
+            while len(done) < len(workers) and failure is None and not stop_requested():
+                try:
+                    kind, worker, payload = messages.get(timeout=0.5)
+                except queue.Empty:
+                    dead = [p for i, p in enumerate(workers) if i not in done and not p.is_alive()]
+                    if dead:
+                        failure = f"worker exited with code {dead[0].exitcode} without reporting"
+                    continue
+                if kind == "progress":
+                    bar.update(payload)
+                elif kind == "latency":
+                    latencies.add(payload)
+                    if len({lat for lat, _ in latencies}) > 1:
+                        failure = f"robot processes report different latencies: {sorted(latencies)}"
+                    manifest.data["latency_cycles"], manifest.data["latency_source"] = payload
+                    manifest.data["measurement_offset"] = payload[0] + 1
+                    manifest.save()
+                elif kind == "shard":
+                    manifest.data["dropped_contact"] += payload["dropped_contact"]
+                    manifest.add_shard(payload)
+                elif kind == "done":
+                    done[worker] = payload
+                elif kind == "error":
+                    failure = f"worker {worker}: {payload}"
+        finally:
+            if stop_requested():
+                failure = "interrupted"
+            bar.close()
+            for process in workers:
+                if process.is_alive() and failure is not None:
+                    process.terminate()
+                process.join(30)
     wall = time.perf_counter() - started
     if failure is not None:
         shards = len(manifest.data["shards"])
