@@ -1,8 +1,8 @@
 """The control loop (the paper's Algorithm 1), one timed stage after another.
 
     read sensors → plugins.before → tasks/constraints at (q_d, q̇_d) → solve QP for q̈_d →
-    integrate q̇_d += q̈_d dt, q_d += q̇_d dt → τ_d = RNEA(q_d, q̇_d, q̈_d) → plugins.after →
-    write command → log
+    integrate q̇_d += q̈_d dt, q_d += q̇_d dt → τ_d = RNEA at the (q_d, q̇_d) the QP was built at →
+    plugins.after → write command → log
 
 Open loop (the paper's setting, and mc_rtc's for position-controlled robots) updates the model at
 the desired state; ``closed_loop`` resets q_d to the measured encoders before each solve. When the
@@ -221,7 +221,10 @@ class Controller:
         self.qdot_d += self.qddot_d * self.dt
         self.q_d += self.qdot_d * self.dt
         t6 = clock()
-        self.tau_d[:] = pin.rnea(self.robot.model, self._dynamics_data, self.q_d, self.qdot_d, self.qddot_d)
+        # τ_d realises q̈_d at the state the QP chose it at, (q, q̇) before integration: the state
+        # the torque rows were built at. A held step asks for no motion: gravity at the held q_d.
+        v = self.qdot_d if self.solver_failed else self.state.v
+        self.tau_d[:] = pin.rnea(self.robot.model, self._dynamics_data, self.state.q, v, self.qddot_d)
         t7 = clock()
         for plugin in self.plugins:
             plugin.after(self)

@@ -52,10 +52,10 @@ def test_random_targets_never_exceed_limits(robot_name: str) -> None:
 
 
 def test_torque_limits_hold_and_bind() -> None:
-    """With torque limits, τ = M q̈ + h at each solved state stays within the effort limits, and a
-    lowered LShoulderPitch effort really limits the motion."""
-    import pinocchio as pin
-
+    """With torque limits, the τ_d the interface receives stays within the effort limits, and a lowered
+    LShoulderPitch effort really limits the motion. (τ_d was once RNEA at the integrated state, not at
+    the state the rows were built at: it went 0.125 N·m past the lowered 2.5 N·m here.)"""
+    from taskqp.interfaces.base import Command
     from taskqp.robot.model import RobotModel
     from taskqp.robot.module import LimitOverride, load_robot_module
 
@@ -71,15 +71,24 @@ def test_torque_limits_hold_and_bind() -> None:
         }
     )
     ctrl = Controller(config, robot=model)
+    sent: list[Command] = []
+    write = ctrl.interface.write
+
+    def record(command: Command) -> None:  # what the interface receives, then the real write
+        sent.append(command)
+        write(command)
+
+    ctrl.interface.write = record  # type: ignore[method-assign]
     ctrl.start()
-    data = model.model.createData()
-    effort = model.limits.effort
-    worst = -np.inf
+    relaxed = 0
     for _ in range(300):
-        q, v = ctrl.q_d.copy(), ctrl.qdot_d.copy()
         ctrl.step()
-        tau = pin.rnea(model.model, data, q, v, ctrl.qddot_d)
-        worst = max(worst, float(np.max(np.abs(tau) - effort)))
-    assert ctrl.solver_failures == 0
-    assert worst <= 1e-6, worst
-    assert worst > -0.05, "the lowered effort limit should have been reached"
+        relaxed += ctrl.qp.relaxed_rows
+    assert ctrl.solver_failures == 0 and relaxed == 0
+    assert len(sent) == 300
+    tau = np.array([c.tau for c in sent])
+    over = np.abs(tau) - model.limits.effort
+    worst = float(np.max(over))
+    assert worst <= 1e-6, (worst, int(np.argmax(np.max(over, axis=1))))
+    shoulder = model.joint_index("LShoulderPitch")
+    assert np.max(np.abs(tau[:, shoulder])) > 2.5 - 0.05, "the lowered effort limit should have been reached"

@@ -91,7 +91,42 @@ def test_mutated_configs_load_or_fail_cleanly(tmp_path_factory: Any, config: dic
     except TaskqpError as exc:
         message = str(exc)
         assert "\n" not in message and message, message
-        assert str(path) in message or "unknown robot" in message or "QP" in message, message
+        assert str(path) in message or "unknown robot" in message, message
         return
     # Accepted: the run must have produced finite commands.
     assert all(math.isfinite(x) for x in controller.q_d)
+
+
+def numeric_leaves(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    return [where for where in paths(node, prefix) if where and isinstance(_at(node, where), float | int)]
+
+
+def _at(node: Any, where: tuple[Any, ...]) -> Any:
+    for part in where:
+        node = node[part]
+    return node
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(
+    st.sampled_from(numeric_leaves(GOOD)),
+    st.sampled_from([math.inf, -math.inf, math.nan, "inf", "-inf", "nan", "Infinity"]),
+)
+def test_non_finite_numbers_are_refused_at_load(
+    tmp_path_factory: Any, where: tuple[Any, ...], value: Any
+) -> None:
+    """Any number of the good file set to inf or NaN (YAML's own, or a string pydantic parses as a
+    float) is refused at load, naming the file and that key."""
+    from taskqp.errors import ConfigError, format_location
+
+    config = copy.deepcopy(GOOD)
+    _at(config, where[:-1])[where[-1]] = value
+    path = tmp_path_factory.mktemp("fuzz") / "ctrl.yaml"
+    path.write_text(yaml.safe_dump(config))
+    try:
+        load_controller_config(path)
+    except ConfigError as exc:
+        assert str(exc).startswith(f"{path}: {format_location(where)}: "), str(exc)
+        assert "\n" not in str(exc)
+        return
+    raise AssertionError(f"{format_location(where)} = {value!r} was accepted")
