@@ -61,7 +61,10 @@ def test_cli_exits_2_with_one_line(tmp_path: Path) -> None:
     path = tmp_path / "ctrl.yaml"
     path.write_text(GOOD.replace("stiffness: 5", "stiffness: inf"))
     result = subprocess.run(
-        [*taskqp_command(), "run", str(path), "--duration", "0.1"], capture_output=True, text=True, timeout=120
+        [*taskqp_command(), "run", str(path), "--duration", "0.1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert result.returncode == 2, result.stderr
     assert result.stderr.strip().splitlines() == [

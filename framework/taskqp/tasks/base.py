@@ -6,9 +6,11 @@ acceleration is J q̈ + J̇q̇. Its desired acceleration is a stiffness/damping 
     a* = −K e − D ė + a_ref,   ė = J q̇ − v_ref,   D = 2√K by default,
 
 and its cost is w ‖W (J q̈ + J̇q̇ − a*)‖², given to the solver as rows A q̈ ≈ b with
-A = √w W J and b = √w W (a* − J̇q̇). Subclasses implement :meth:`Task.compute` (e, J, J̇q̇) and
-:meth:`Task.hold` (target := current value); the base class does the rest. Rows are
-backend-neutral numpy arrays.
+A = √w W J and b = √w W (a* − J̇q̇). J must be the true derivative of e (∂e/∂q at every q, not
+only at e = 0); v_ref and a_ref are references for ė and ë. Subclasses implement
+:meth:`Task.compute` (e, J, J̇q̇) and :meth:`Task.hold` (target := current value); the base class
+does the rest. With ``joints``, ė still uses the full J; the rows use only the selected columns.
+Rows are backend-neutral numpy arrays.
 """
 
 from __future__ import annotations
@@ -69,12 +71,13 @@ class Task(ABC):
 
             raise ConfigError(f"needs {self.dim} values, got {len(config.dim_weight)}", loc=("dim_weight",))
         self.dim_weight = np.ones(self.dim) if config.dim_weight is None else np.array(config.dim_weight)
-        self.selection: np.ndarray | None = None
+        self.selection: np.ndarray | None = None  # joints the rows may use (bool, nv)
+        self._unselected: np.ndarray | None = None
         if config.joints is not None:
             mask = np.zeros(nv, dtype=bool)
             for i, joint in enumerate(config.joints):
                 mask[robot.joint_index(joint, loc=("joints", i))] = True
-            self.selection = mask
+            self.selection, self._unselected = mask, ~mask
 
     @property
     def damping(self) -> float:
@@ -102,10 +105,12 @@ class Task(ABC):
     def update(self, state: RobotState) -> None:
         """Compute e, J, J̇q̇, then a* and the weighted rows (A, b)."""
         self.compute(state)
-        if self.selection is not None:
-            self.jacobian[:, ~self.selection] = 0.0
+        # ė from the full J: the damping acts on the error's real rate, whichever joints move it;
+        # only the rows are restricted to the selected joints.
         np.matmul(self.jacobian, state.v, out=self.error_velocity)
         self.error_velocity -= self.ref_velocity
+        if self._unselected is not None:
+            self.jacobian[:, self._unselected] = 0.0
         a = self.desired_acceleration
         np.multiply(self.error, -self.stiffness, out=a)
         a -= self.damping * self.error_velocity

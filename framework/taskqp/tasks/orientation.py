@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pinocchio as pin
 
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import LOCAL, RobotState
-from taskqp.tasks.frame import FrameTask, OrientationTargetConfig
+from taskqp.tasks.frame import FrameTask, OrientationTargetConfig, log_curvature
 
 
 class OrientationTask(FrameTask):
-    """3-D; velocity is the body angular velocity ω = J q̇ (J: angular rows of the LOCAL Jacobian)."""
+    """3-D. With ω = J_ω q̇ the body angular velocity (angular rows of the LOCAL Jacobian), the error
+    moves as ė = Jlog₃ ω, so J = Jlog₃ J_ω and J̇q̇ = Jlog₃ J̇_ω q̇ + (d/dt Jlog₃) ω. Jlog₃ = I only
+    at e = 0: without it the damping is wrong at large errors."""
 
     Config = OrientationTargetConfig
 
@@ -19,7 +22,13 @@ class OrientationTask(FrameTask):
         super().__init__(config, robot)
 
     def compute(self, state: RobotState) -> None:
-        rotation = state.frame_placement(self.frame_id).rotation
-        self.error[:] = pin.log3(self.target.rotation.T @ rotation)
-        self.jacobian[:] = state.frame_jacobian(self.frame_id, LOCAL)[3:]
-        self.jdot_qdot[:] = state.frame_drift(self.frame_id, LOCAL)[3:]
+        rotation = self.target.rotation.T @ state.frame_placement(self.frame_id).rotation
+        self.error[:] = pin.log3(rotation)
+        jlog = pin.Jlog3(rotation)
+        angular = state.frame_jacobian(self.frame_id, LOCAL)[3:]
+        np.matmul(jlog, angular, out=self.jacobian)
+        omega = angular @ state.v  # rad/s, body axes
+        curvature = log_curvature(
+            lambda s: pin.log3(rotation @ pin.exp3(s * omega)), self.error, float(np.linalg.norm(omega))
+        )
+        self.jdot_qdot[:] = jlog @ state.frame_drift(self.frame_id, LOCAL)[3:] + curvature

@@ -28,7 +28,7 @@ class PostureTask(Task):
             i = robot.joint_index(name, loc=("target", name))
             self.target[i] = value
             self._given[i] = True
-        self.jacobian[:] = np.eye(robot.nv)
+        self._identity = np.eye(robot.nv)
 
     def hold(self, state: RobotState) -> None:
         self.target[:] = state.q
@@ -46,4 +46,4 @@ class PostureTask(Task):
 
     def compute(self, state: RobotState) -> None:
         np.subtract(state.q, self.target, out=self.error)
-        # J = I and J̇q̇ = 0 never change; only the selection may have zeroed columns of J.
+        self.jacobian[:] = self._identity  # J = I (the last update may have masked it); J̇q̇ = 0

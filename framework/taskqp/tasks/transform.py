@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pinocchio as pin
 
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import LOCAL, RobotState
-from taskqp.tasks.frame import FrameTask, PoseTargetConfig
+from taskqp.tasks.frame import FrameTask, PoseTargetConfig, log_curvature
 
 
 class TransformTask(FrameTask):
-    """6-D; velocity is the body twist J q̇ (LOCAL Jacobian), J̇q̇ the LOCAL spatial drift."""
+    """6-D. With ν = J_b q̇ the body twist (LOCAL Jacobian), the error moves as ė = Jlog₆ ν, so
+    J = Jlog₆ J_b and J̇q̇ = Jlog₆ J̇_b q̇ + (d/dt Jlog₆) ν. Jlog₆ = I only at e = 0."""
 
     Config = PoseTargetConfig
 
@@ -19,6 +21,13 @@ class TransformTask(FrameTask):
         super().__init__(config, robot)
 
     def compute(self, state: RobotState) -> None:
-        self.error[:] = pin.log6(self.target.actInv(state.frame_placement(self.frame_id))).vector
-        self.jacobian[:] = state.frame_jacobian(self.frame_id, LOCAL)
-        self.jdot_qdot[:] = state.frame_drift(self.frame_id, LOCAL)
+        pose = self.target.actInv(state.frame_placement(self.frame_id))
+        self.error[:] = pin.log6(pose).vector
+        jlog = pin.Jlog6(pose)
+        body = state.frame_jacobian(self.frame_id, LOCAL)
+        np.matmul(jlog, body, out=self.jacobian)
+        twist = body @ state.v  # m/s and rad/s, body axes
+        curvature = log_curvature(
+            lambda s: pin.log6(pose * pin.exp6(s * twist)).vector, self.error, float(np.linalg.norm(twist))
+        )
+        self.jdot_qdot[:] = jlog @ state.frame_drift(self.frame_id, LOCAL) + curvature
