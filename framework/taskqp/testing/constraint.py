@@ -20,25 +20,22 @@ TOLERANCE = 1e-6  # relative to max(1, |bound|): the solver's eps is 1e-8
 def own_violation(rows: ConstraintRows, x: np.ndarray, joints: list[str]) -> tuple[float, str]:
     """The largest violation at q̈ = x of the rows *as the constraint gave them* (relative to
     max(1, |bound|)), and which bound or row it is."""
-    worst, which = 0.0, ""
-    sides: list[tuple[np.ndarray | None, float, str]] = [
-        (rows.lower, 1.0, "lower bound"),
-        (rows.upper, -1.0, "upper bound"),
+    cx = rows.matrix @ x if rows.rows and rows.matrix is not None else None
+    sides = [
+        (rows.lower, x, 1.0, "lower bound of joint"),
+        (rows.upper, x, -1.0, "upper bound of joint"),
+        (rows.row_lower, cx, 1.0, "row_lower of row"),
+        (rows.row_upper, cx, -1.0, "row_upper of row"),
     ]
-    values = [x, x]
-    if rows.rows:
-        assert rows.matrix is not None
-        cx = rows.matrix @ x
-        sides += [(rows.row_lower, 1.0, "row_lower"), (rows.row_upper, -1.0, "row_upper")]
-        values += [cx, cx]
-    for (bound, sign, label), value in zip(sides, values, strict=True):
-        if bound is None:
+    worst, which = 0.0, ""
+    for bound, value, sign, label in sides:
+        if bound is None or value is None:
             continue
         gap = sign * (bound - value) / np.maximum(1.0, np.abs(bound))
         i = int(np.argmax(gap))
         if gap[i] > worst:
-            name = f"joint {i} ({joints[i]})" if "bound" in label else f"row {i}"
-            worst, which = float(gap[i]), f"{label} of {name} ({bound[i]:.6g}, q̈ gives {value[i]:.6g})"
+            index = f"{i} ({joints[i]})" if value is x else str(i)
+            worst, which = float(gap[i]), f"{label} {index} ({bound[i]:.6g}, q̈ gives {value[i]:.6g})"
     return worst, which
 
 
