@@ -1,22 +1,31 @@
-"""``self_collision``: velocity damper on the distance of each self-collision pair (coal).
+"""``self_collision``: a braking bound and a velocity damper on the distance of each self-collision pair.
 
-For a pair at distance d with witness points p₁, p₂ and normal n (from body 1 to body 2),
-ḋ = nᵀ(J_{p₂} − J_{p₁}) q̇ =: J_d q̇. Within the interaction distance d_i the constraint is
+For a pair at distance d with witness points p₁, p₂ and normal n (coal's, from body 1 to body 2),
+ḋ = nᵀ(J_{p₂} − J_{p₁}) q̇ =: J_d q̇, and after one step of the integrator ḋ⁺ = ḋ + J_d q̈ dt (the
+J̇q̇ term of d̈ is neglected, as in mc_rtc). Each pair has one row, always in the same slot, whose
+lower bound on ḋ⁺ is the larger of
 
-    ḋ + J_d q̈ dt ≥ −ξ (d − d_s)/(d_i − d_s),
+* the **braking bound** (hard, like joint_limits' position bound): the pair never approaches so fast
+  that braking at a_b could not stop it before d_s, −ḋ⁺ ≤ −a_b dt + √(a_b² dt² + 2 a_b (d − d_s)), the
+  discrete stopping condition. a_b = ``braking`` × Σ_j |J_d,j| a_max,j, a share of the deceleration
+  the acceleration box gives the pair (the rest is left to the other pairs and to J_d's change);
+* the **damper** (mc_rtc's), ḋ⁺ ≥ −ξ (d − d_s)/(d_i − d_s), once the pair is in its zone: d < d_i, or
+  d + ḋ·``lookahead`` < d_i (a fast pair enters early, not one step before d_s). ξ = 0 selects
+  automatic damping: on entry ξ = −ḋ (d_i − d_s)/(d − d_s) + offset, satisfied on entry, so the
+  approach speed then decays with the distance. The damper never asks more than a_b: past that it
+  gives way to the braking bound.
 
-(the J̇q̇ term of d̈ is neglected, as in mc_rtc; n is coal's normal, from body 1 to body 2).
-ξ = 0 selects automatic damping: when the pair
-enters d_i, ξ = −ḋ (d_i − d_s)/(d − d_s) + offset, so the damper is satisfied on entry and the
-approach speed then decays with the distance. Inside d_s a pair may not come closer (ḋ⁺ ≥ 0).
-Rows exist only for pairs closer than d_i.
+Inside d_s both give ḋ⁺ ≥ 0: the pair is held, not pushed apart (several pairs demanding separation
+within one step, under acceleration limits, make the QP infeasible; the tasks move it out). A row that
+cannot bind (it asks less than the box's full reach in the other direction) has no bound, so far
+pairs cost the solver nothing. Distances come from one batched pinocchio/coal query per step
+(:meth:`RobotModel.geometry_data`: no state carried between calls).
 """
 
 from __future__ import annotations
 
 from typing import Annotated
 
-import coal
 import numpy as np
 import pinocchio as pin
 from pydantic import Field
@@ -37,6 +46,8 @@ class SelfCollisionConfig(ConstraintConfig):
     margin: Annotated[float, Field(ge=0)] = 0.0
     damping: Annotated[float, Field(ge=0)] = 0.0  # ξ (m/s, multiplies a ratio of distances); 0: automatic
     damping_offset: Annotated[float, Field(ge=0)] = 0.1  # m/s added to automatic ξ (mc_rtc default)
+    lookahead: Annotated[float, Field(ge=0)] = 0.1  # s: the damper starts where ḋ·lookahead reaches d_i
+    braking: Annotated[float, Field(gt=0, le=1)] = 0.5  # share of the box's deceleration a pair counts on
 
 
 def _wrenches(normal: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -52,7 +63,7 @@ def _wrenches(normal: np.ndarray, point: np.ndarray) -> np.ndarray:
 
 
 class SelfCollision(Constraint):
-    """One row per geometry pair of the robot module's self-collision pairs that is within reach."""
+    """One row per geometry pair of the robot module's self-collision pairs, in a fixed slot."""
 
     Config = SelfCollisionConfig
 
@@ -85,9 +96,10 @@ class SelfCollision(Constraint):
         second = [geom.geometryObjects[cp[p.geometry_pair_index].second].parentJoint for p in self.pairs]
         self._support1 = support[first]  # (pairs, nv)
         self._support2 = support[second]
+        self._a_max = robot.limits.acceleration  # rad/s², what the box gives at most
         self.distances = np.full(n, np.inf)  # m, last computed, for logs and tests
         self._xi = np.zeros(n)
-        self._results: list[coal.DistanceResult] = []
+        self._results: list = []
         self._results_of: object = None
         self._upper = np.full(n, INFINITY)
 
@@ -95,39 +107,43 @@ class SelfCollision(Constraint):
         self._xi[:] = 0.0
 
     def update(self, state: RobotState) -> ConstraintRows:
-        """Rows for the pairs within their interaction distance, vectorised over pairs."""
+        """Row k is pair k: its braking bound, and its damper inside the (looked-ahead) zone."""
         geom, gdata = state.geometry()
         pin.computeDistances(geom, gdata)
         if self._results_of is not gdata:  # wrapping each result costs µs: keep the wrappers
             self._results = [gdata.distanceResults[p.geometry_pair_index] for p in self.pairs]
             self._results_of = gdata
-        self.distances[:] = [r.min_distance for r in self._results]
-        inside = self.distances < self.d_i
-        self._xi[~inside] = 0.0
-        active = np.flatnonzero(inside)
-        if active.size == 0:
-            return ConstraintRows(
-                matrix=np.zeros((0, self.robot.nv)), row_lower=np.zeros(0), row_upper=np.zeros(0)
-            )
-        results = [self._results[k] for k in active]
+        results = self._results
+        d = self.distances
+        d[:] = [r.min_distance for r in results]
         normal = np.array([r.normal for r in results])  # (k, 3), from body 1 to body 2
         p1 = np.array([r.getNearestPoint1() for r in results])  # (k, 3), world
         p2 = np.array([r.getNearestPoint2() for r in results])
         # With a WORLD spatial Jacobian (v₀, ω): v_p = v₀ + ω × p, so nᵀ v_p = [n, p × n]ᵀ (v₀, ω).
         J = state.data.J
-        jd = (_wrenches(normal, p2) @ J) * self._support2[active]
-        jd -= (_wrenches(normal, p1) @ J) * self._support1[active]
+        jd = (_wrenches(normal, p2) @ J) * self._support2
+        jd -= (_wrenches(normal, p1) @ J) * self._support1
         d_dot = jd @ state.v  # m/s
-        d_s, d_i = self.d_s[active], self.d_i[active]
-        span = (self.distances[active] - d_s) / (d_i - d_s)
-        if self.cfg.damping > 0:
-            xi = np.full(active.size, self.cfg.damping)
-        else:
-            xi = self._xi[active]
-            entering = xi == 0.0
-            xi[entering] = automatic_damping(-d_dot[entering], span[entering], self.cfg.damping_offset)
-            self._xi[active] = xi
-        # Inside d_s the pair is held (ḋ⁺ ≥ 0), not pushed apart: several pairs demanding separation
-        # within one step, under acceleration limits, make the QP infeasible; the tasks move it out.
-        lower = (-xi * np.maximum(span, 0.0) - d_dot) / self.timestep
-        return ConstraintRows(matrix=jd, row_lower=lower, row_upper=self._upper[: active.size])
+        dt = self.timestep
+        reach = np.abs(jd) @ self._a_max  # m/s², the most |d̈| the acceleration box gives
+        a = self.cfg.braking * reach
+        gap = np.maximum(d - self.d_s, 0.0)
+        stop = np.sqrt(a * a * dt * dt + 2.0 * a * gap) - a * dt  # m/s, fastest approach still stoppable
+        lower = (-stop - d_dot) / dt  # m/s², on J_d q̈
+        inside = np.minimum(d, d + d_dot * self.cfg.lookahead) < self.d_i
+        self._xi[~inside] = 0.0
+        if inside.any():
+            span = (d[inside] - self.d_s[inside]) / (self.d_i[inside] - self.d_s[inside])
+            if self.cfg.damping > 0:
+                xi = np.full(span.size, self.cfg.damping)
+            else:
+                xi = self._xi[inside]
+                entering = xi == 0.0
+                xi[entering] = automatic_damping(
+                    -d_dot[inside][entering], span[entering], self.cfg.damping_offset
+                )
+                self._xi[inside] = xi
+            damper = (-xi * np.maximum(span, 0.0) - d_dot[inside]) / dt
+            lower[inside] = np.maximum(lower[inside], np.minimum(damper, a[inside]))
+        lower[lower < -reach] = -INFINITY  # cannot bind: no bound at all
+        return ConstraintRows(matrix=jd, row_lower=lower, row_upper=self._upper)

@@ -8,6 +8,7 @@ q, q̇ and q̈ all have ``nv`` entries. Their order is the URDF's order of the c
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import combinations
@@ -195,9 +196,24 @@ class RobotModel:
             geom = full_geom
         for obj in geom.geometryObjects:
             if isinstance(obj.geometry, coal.BVHModelBase):  # hull-vs-hull ~2 µs, mesh-vs-mesh ~70 µs
-                obj.geometry.buildConvexRepresentation(False)
-                obj.geometry = obj.geometry.convex
+                obj.geometry = convex_hull(obj.geometry)
+            obj.geometry.computeLocalAABB()  # GJK's first guess (see geometry_data)
         return geom, self._add_collision_pairs(geom)
+
+    def geometry_data(self) -> pin.GeometryData:
+        """Placements and distance queries for :attr:`geometry_model`, carrying no state between calls.
+
+        pinocchio's requests start GJK from the previous call's result, so the distance of one
+        configuration depended on the path to it (by µm on hulls, by tens of mm on non-convex
+        point sets); starting from the shapes' bounding boxes gives every call the same answer.
+        """
+        data = pin.GeometryData(self.geometry_model)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # the flag is deprecated, still read
+            for request in data.distanceRequests:
+                request.enable_cached_gjk_guess = False
+                request.gjk_initial_guess = coal.GJKInitialGuess.BoundingVolumeGuess
+        return data
 
     def link_of_geometry(self, geom: pin.GeometryModel, index: int) -> str:
         return str(self.model.frames[geom.geometryObjects[index].parentFrame].name)
@@ -244,6 +260,13 @@ class RobotModel:
         ja = self.model.frames[self.model.getFrameId(link_a)].parentJoint
         jb = self.model.frames[self.model.getFrameId(link_b)].parentJoint
         return ja == jb or self.model.parents[ja] == jb or self.model.parents[jb] == ja
+
+
+def convex_hull(mesh: coal.BVHModelBase) -> coal.ConvexBase:
+    """The mesh's convex hull (qhull, through coal), triangulated: its faces give GJK's support search
+    the neighbour graph it climbs, which is only right on a convex set."""
+    mesh.buildConvexHull(True, "Qt")
+    return mesh.convex
 
 
 def _srdf_disabled_pairs(path: object) -> set[frozenset[str]]:

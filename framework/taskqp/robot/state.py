@@ -83,7 +83,7 @@ class RobotState:
         """Collision geometry placed at the current q."""
         geom = self.robot.geometry_model
         if self._geometry_data is None:
-            self._geometry_data = pin.GeometryData(geom)
+            self._geometry_data = self.robot.geometry_data()
         if not self._geometry_valid:
             pin.updateGeometryPlacements(self.model, self.data, geom, self._geometry_data)
             self._geometry_valid = True

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -12,6 +13,10 @@ from taskqp.robot.state import RobotState
 from taskqp.solver.backends import SolverConfig, make_backend
 from taskqp.solver.problem import QPProblem, SolverResult
 from taskqp.tasks.base import Task
+
+
+class RelaxationWarning(UserWarning):
+    """Rows were relaxed to what the box can reach: a constraint could not be met as written."""
 
 
 class TaskQP:
@@ -40,9 +45,14 @@ class TaskQP:
         self.problem = QPProblem.allocate(nv, start)
         self._reg = config.regularization * np.eye(nv)
         self.backend = make_backend(config, nv, start)
+        self._relaxed = np.zeros(start, dtype=bool)
         self.constraint_rows: list[ConstraintRows] = []
         self.last: SolverResult | None = None
+        # Counters for warnings and summaries (none is computed for the log on the hot path).
         self.relaxed_rows = 0  # rows brought within the box's reach at the last build
+        self.relaxed_total = 0  # summed over builds since start
+        self.failures = 0  # failed solves since start
+        self.worst_iterations = 0  # most iterations one solve took since start
 
     def build(self, state: RobotState) -> QPProblem:
         """Update every task and constraint at ``state`` and fill the problem buffers."""
@@ -78,7 +88,32 @@ class TaskQP:
                 p.row_lower[rows.start + used : rows.stop] = -INFINITY
                 p.row_upper[rows.start + used : rows.stop] = INFINITY
         self._relax_rows(p)
+        if self.relaxed_rows:
+            self._report_relaxation()
         return p
+
+    def reset(self) -> None:
+        """Zero the counters (a controller's start)."""
+        self.relaxed_rows = self.relaxed_total = self.failures = self.worst_iterations = 0
+
+    def _report_relaxation(self) -> None:
+        first = self.relaxed_total == 0
+        self.relaxed_total += self.relaxed_rows
+        owners = [
+            c.name
+            for c, rows in zip(self.constraints, self._row_slices, strict=True)
+            if self._relaxed[rows].any()
+        ]
+        message = (
+            f"{self.relaxed_rows} row(s) of {', '.join(owners)} asked more than the acceleration box allows "
+            "and were relaxed to its reach"
+        )
+        if self.config.relaxation == "error":
+            raise SolverError(f"{message} (solver.relaxation: error)", self.problem.copy())
+        if first:
+            warnings.warn(
+                f"{message}; counted in solver.relaxed_rows from now on", RelaxationWarning, stacklevel=3
+            )
 
     def _relax_rows(self, p: QPProblem) -> None:
         """Bring each row's bounds within what the box can reach.
@@ -93,6 +128,7 @@ class TaskQP:
         reach_hi = np.maximum(at_upper, at_lower).sum(axis=1)
         reach_lo = np.minimum(at_upper, at_lower).sum(axis=1)
         too_high, too_low = p.row_lower > reach_hi, p.row_upper < reach_lo
+        self._relaxed = too_high | too_low
         self.relaxed_rows = int(np.count_nonzero(too_high) + np.count_nonzero(too_low))
         if self.relaxed_rows:
             np.minimum(p.row_lower, reach_hi, out=p.row_lower)
@@ -112,7 +148,9 @@ class TaskQP:
             )
         result = self.backend.solve(problem)
         self.last = result
+        self.worst_iterations = max(self.worst_iterations, result.iterations)
         if not result.ok:
+            self.failures += 1
             raise SolverError(f"QP backend {self.config.backend!r} failed: {result.status}", problem.copy())
         # Box bounds are hard: remove the solver's tolerance-level excursions past them.
         np.clip(result.x, problem.lower, problem.upper, out=result.x)
