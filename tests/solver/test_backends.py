@@ -10,8 +10,9 @@ from taskqp.constraints.base import Constraint, ConstraintConfig, ConstraintRows
 from taskqp.controller import Controller
 from taskqp.errors import SolverError
 from taskqp.robot.state import RobotState
-from taskqp.solver.backends import SolverConfig
-from taskqp.solver.qp import TaskQP
+from taskqp.solver.backends import SolverConfig, make_backend
+from taskqp.solver.problem import QPProblem
+from taskqp.solver.qp import RelaxationWarning, TaskQP
 from tests.conftest import robot
 
 
@@ -100,7 +101,8 @@ def test_a_row_beyond_the_box_asks_for_the_most_the_box_allows(backend: str) -> 
     limits = JointLimits(JointLimitsConfig(type="joint_limits"), model, 0.012)
     unreachable = Unreachable(ConstraintConfig(type="unreachable"), model, 0.012)
     qp = TaskQP([], [limits, unreachable], model.nv, SolverConfig(backend=backend))
-    x = qp.solve(RobotState(model))
+    with pytest.warns(RelaxationWarning):
+        x = qp.solve(RobotState(model))
     assert qp.relaxed_rows == 1
     assert x[0] == pytest.approx(qp.problem.upper[0], abs=1e-6)  # the box's edge, as close as it gets
 
@@ -134,3 +136,94 @@ def test_starting_inside_the_safety_distance_holds_the_pairs() -> None:
         worst = min(worst, float(np.min(sc.distances[inside] - start[inside])))
     assert ctrl.solver_failures == 0
     assert worst > -1e-3, worst  # held within GJK's millimetre, never pushed closer
+
+
+def random_infeasible_problems(count: int, n: int = 15, m: int = 20) -> list[QPProblem]:
+    """Badly scaled QPs (H's scale 1e-3–1e3, rows 1e-3–1, bounds up to 1e3) whose last two rows
+    contradict each other by 1e-6–1: with proxsuite's default inner loop one took 1,972 iterations."""
+    rng = np.random.default_rng(0)
+    problems = []
+    for _ in range(count):
+        a = rng.normal(size=(n, n))
+        H = a @ a.T * 10 ** rng.uniform(-3, 3) + 1e-6 * np.eye(n)
+        g = rng.normal(size=n) * 10 ** rng.uniform(-2, 4)
+        C = rng.normal(size=(m, n)) * 10 ** rng.uniform(-3, 0, size=(m, 1))
+        lower = rng.normal(size=m) * 10 ** rng.uniform(0, 3)
+        upper = np.full(m, 1e20)
+        C[-1] = C[-2]
+        lower[-1] = -1e20
+        upper[-1] = lower[-2] - 10 ** rng.uniform(-6, 0)
+        problems.append(QPProblem(H, g, np.full(n, -30.0), np.full(n, 30.0), C, lower, upper))
+    return problems
+
+
+@pytest.mark.parametrize("backend", ["proxsuite", "daqp"])
+def test_the_iteration_cap_holds_on_infeasible_problems(backend: str) -> None:
+    config = SolverConfig(backend=backend, max_iterations=60)
+    worst = 0
+    for problem in random_infeasible_problems(300):
+        result = make_backend(config, problem.n, problem.m).solve(problem)
+        assert not result.ok
+        worst = max(worst, result.iterations)
+    assert 0 < worst <= 60, worst
+
+
+def test_quadprog_reports_its_iterations() -> None:
+    """quadprog takes no cap (an exact dual active set; it stops after finitely many changes): its
+    count is reported, so a log shows what it did."""
+    model = robot("pepper")
+    from taskqp.constraints.joint_limits import JointLimits, JointLimitsConfig
+
+    limits = JointLimits(JointLimitsConfig(type="joint_limits"), model, 0.012)
+    unreachable = Unreachable(ConstraintConfig(type="unreachable"), model, 0.012)
+    with pytest.warns(RelaxationWarning):
+        qp = TaskQP([], [limits, unreachable], model.nv, SolverConfig(backend="quadprog"))
+        qp.solve(RobotState(model))
+    assert qp.last is not None and qp.last.iterations >= 1
+
+
+@pytest.mark.parametrize("backend", ["proxsuite", "daqp"])
+def test_after_a_failure_the_next_solve_starts_cold(backend: str) -> None:
+    """The solve after a failed one gives what a new backend gives on the same problem, and its warm
+    start is gone after the failure (a failed iterate is no guess for the next problem)."""
+    ctrl = pepper_controller(backend)
+    ctrl.start()
+    for _ in range(20):
+        ctrl.step()
+    good = ctrl.qp.problem.copy()
+    used = ctrl.qp.backend
+    good.upper[0] = used.solve(good).x[0] - 1.0  # an active bound: daqp keeps it as its warm start
+    assert used.solve(good).ok and used.warm  # type: ignore[attr-defined]
+    bad = good.copy()
+    bad.C[:2] = 0.0
+    bad.C[:2, 0] = 1.0
+    bad.row_lower[:2], bad.row_upper[:2] = [1.0, -1e20], [1e20, -1.0]
+    assert not used.solve(bad).ok
+    assert not used.warm  # type: ignore[attr-defined]
+    after = used.solve(good)
+    fresh = make_backend(ctrl.config.solver, good.n, good.m).solve(good)
+    assert after.ok and fresh.ok
+    assert after.iterations == fresh.iterations
+    assert np.array_equal(after.x, fresh.x)
+
+
+def test_relaxation_warns_once_counts_and_can_be_an_error() -> None:
+    from taskqp.constraints.joint_limits import JointLimits, JointLimitsConfig
+
+    model = robot("pepper")
+
+    def make(relaxation: str) -> TaskQP:
+        limits = JointLimits(JointLimitsConfig(type="joint_limits"), model, 0.012)
+        unreachable = Unreachable(ConstraintConfig(type="unreachable"), model, 0.012)
+        return TaskQP([], [limits, unreachable], model.nv, SolverConfig(relaxation=relaxation))
+
+    qp = make("warn")
+    state = RobotState(model)
+    with pytest.warns(RelaxationWarning, match="unreachable") as caught:
+        for _ in range(3):
+            qp.solve(state)
+    assert len(caught) == 1
+    assert qp.relaxed_rows == 1 and qp.relaxed_total == 3
+    strict = make("error")
+    with pytest.raises(SolverError, match=r"solver\.relaxation: error"):
+        strict.solve(state)

@@ -46,8 +46,8 @@ class SelfCollisionConfig(ConstraintConfig):
     margin: Annotated[float, Field(ge=0)] = 0.0
     damping: Annotated[float, Field(ge=0)] = 0.0  # ξ (m/s, multiplies a ratio of distances); 0: automatic
     damping_offset: Annotated[float, Field(ge=0)] = 0.1  # m/s added to automatic ξ (mc_rtc default)
-    lookahead: Annotated[float, Field(ge=0)] = 0.1  # s: the damper starts where ḋ·lookahead reaches d_i
-    braking: Annotated[float, Field(gt=0, le=1)] = 0.5  # share of the box's deceleration a pair counts on
+    lookahead: Annotated[float, Field(ge=0)] = 0.3  # s: the damper starts where ḋ·lookahead reaches d_i
+    braking: Annotated[float, Field(gt=0, le=1)] = 0.3  # share of the box's deceleration a pair counts on
 
 
 def _wrenches(normal: np.ndarray, point: np.ndarray) -> np.ndarray:

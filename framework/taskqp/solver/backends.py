@@ -175,10 +175,10 @@ class DaqpBackend(Backend):
 
 
 def qpsolvers_caps(solver: str, max_iterations: int) -> dict[str, int]:
-    """The iteration cap in the solver's own keyword, for the solvers whose cap is tested here; {} for
-    the others (quadprog takes none: Goldfarb–Idnani's dual active set is exact and finite)."""
-    if solver == "proxqp":
-        return proxsuite_settings(max_iterations)
+    """The iteration cap in the solver's own keyword; {} for the solvers that take none (quadprog:
+    Goldfarb–Idnani's dual active set is exact and stops after finitely many active-set changes)."""
+    if solver == "proxqp":  # its one-shot solve takes no inner cap: only the outer loop is capped
+        return {"max_iter": max_iterations}
     if solver == "daqp":
         return {"iter_limit": max_iterations}
     return {}
