@@ -136,6 +136,7 @@ def test_pepper_hands_stay_apart(target: str, stiffness: float) -> None:
     sc = ctrl.constraints["self_collision"]
     assert ctrl.solver_failures == 0
     assert relaxed == 0
+    assert sc.saturated_total == 0  # and no row ever needed the box's full deceleration
     worst = int(np.argmin(minimum - sc.d_s))
     assert minimum[worst] >= sc.d_s[worst] - 1e-3, (sc.pairs[worst], minimum[worst])
     # the target really pushes pairs into the interaction zone (else the test proves nothing)

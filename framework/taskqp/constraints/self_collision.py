@@ -15,6 +15,11 @@ lower bound on ḋ⁺ is the larger of
   approach speed then decays with the distance. The damper never asks more than a_b: past that it
   gives way to the braking bound.
 
+A bound beyond the box's full deceleration (the pair came in faster than the braking bound allows:
+J_d changes within a step) is lowered to it, braking as hard as the box allows, and counted
+(``saturated_rows``); the solver's relaxation then only counts rows that the joint limits' narrower
+box cannot meet.
+
 Inside d_s both give ḋ⁺ ≥ 0: the pair is held, not pushed apart (several pairs demanding separation
 within one step, under acceleration limits, make the QP infeasible; the tasks move it out). A row that
 cannot bind (it asks less than the box's full reach in the other direction) has no bound, so far
@@ -36,6 +41,7 @@ from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 
 Positive = Annotated[float, Field(gt=0)]
+_FULL = 1.0 - 1e-9  # the box's full reach, just inside it so the solver's relaxation does not count it
 
 
 class SelfCollisionConfig(ConstraintConfig):
@@ -102,9 +108,12 @@ class SelfCollision(Constraint):
         self._results: list = []
         self._results_of: object = None
         self._upper = np.full(n, INFINITY)
+        self.saturated_rows = 0  # rows at the box's full deceleration at the last update
+        self.saturated_total = 0  # summed since reset
 
     def reset(self, state: RobotState) -> None:
         self._xi[:] = 0.0
+        self.saturated_rows = self.saturated_total = 0
 
     def update(self, state: RobotState) -> ConstraintRows:
         """Row k is pair k: its braking bound, and its damper inside the (looked-ahead) zone."""
@@ -145,5 +154,11 @@ class SelfCollision(Constraint):
                 self._xi[inside] = xi
             damper = (-xi * np.maximum(span, 0.0) - d_dot[inside]) / dt
             lower[inside] = np.maximum(lower[inside], np.minimum(damper, a[inside]))
+        # From a state the braking bound calls too fast (J_d changed within the step, or the pair came
+        # in faster than it could see), brake as hard as the acceleration box allows; counted.
+        saturated = lower > reach * _FULL
+        self.saturated_rows = int(np.count_nonzero(saturated))
+        self.saturated_total += self.saturated_rows
+        np.minimum(lower, reach * _FULL, out=lower)
         lower[lower < -reach] = -INFINITY  # cannot bind: no bound at all
         return ConstraintRows(matrix=jd, row_lower=lower, row_upper=self._upper)
