@@ -62,7 +62,7 @@ def main() -> None:
     # The floor: the library calls alone, on the same robot and states.
     model, data = ctrl.robot.model, ctrl.robot.model.createData()
     geom = ctrl.robot.geometry_model
-    gdata = pin.GeometryData(geom)
+    gdata = ctrl.robot.geometry_data()
     nv = ctrl.robot.nv
     q, v, a = ctrl.q_d.copy(), ctrl.qdot_d.copy(), np.zeros(nv)
     problem = ctrl.qp.problem.copy()
