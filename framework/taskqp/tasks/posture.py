@@ -1,4 +1,11 @@
-"""``posture``: joint targets by name, e = q − q_target on the targeted joints."""
+"""``posture``: joint targets by name, e = q − q_target on the targeted joints.
+
+Who owns the target: motion generators (``random_posture``, ``posture_sequence``, a user's plugin) write
+the *reference* (``target``, ``set_target``); a reactive plugin (``compliance``) *overrides* single
+joints (``override``) until it ``release``s them. While a joint is overridden the task tracks the
+override and the reference keeps whatever the generator writes, so the order of the plugins in the
+YAML does not matter and the generator's motion resumes where it is once the joint is released.
+"""
 
 from __future__ import annotations
 
@@ -29,15 +36,38 @@ class PostureTask(Task):
             self.target[i] = value
             self._given[i] = True
         self.jacobian[:] = np.eye(robot.nv)
+        self.overridden = np.zeros(robot.nv, dtype=bool)  # joints whose reference is overridden
+        self._override = np.zeros(robot.nv)  # rad, where overridden
+        self._share = np.ones(robot.nv)  # of the override in the tracked target, where overridden
 
     def hold(self, state: RobotState) -> None:
         self.target[:] = state.q
+        self.overridden[:] = False
 
     def reset(self, state: RobotState) -> None:
         self.target[~self._given] = state.q[~self._given]
+        self.overridden[:] = False
+
+    def override(self, indices: np.ndarray, values: np.ndarray, share: np.ndarray | float = 1.0) -> None:
+        """Track share · values + (1 − share) · reference (rad) on the joints ``indices``, until released.
+
+        The mix is taken when the task is computed, so it follows a reference written after this call.
+        """
+        self._override[indices] = values
+        self._share[indices] = share
+        self.overridden[indices] = True
+
+    def release(self, indices: np.ndarray) -> None:
+        """Track the reference again on the joints ``indices``."""
+        self.overridden[indices] = False
+
+    def tracked(self) -> np.ndarray:
+        """The target the task tracks now: the override where set, the reference elsewhere (rad)."""
+        mixed = self._share * self._override + (1.0 - self._share) * self.target
+        return np.where(self.overridden, mixed, self.target)
 
     def set_target(self, target: dict[str, float] | np.ndarray) -> None:
-        """A full vector (rad, joint order) or a partial mapping by joint name."""
+        """Write the reference: a full vector (rad, joint order) or a partial mapping by joint name."""
         if isinstance(target, dict):
             for name, value in target.items():
                 self.target[self.robot.joint_index(name)] = value
@@ -46,4 +76,6 @@ class PostureTask(Task):
 
     def compute(self, state: RobotState) -> None:
         np.subtract(state.q, self.target, out=self.error)
+        if self.overridden.any():
+            self.error[:] = state.q - self.tracked()
         # J = I and J̇q̇ = 0 never change; only the selection may have zeroed columns of J.
