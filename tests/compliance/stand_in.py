@@ -1,45 +1,66 @@
-"""Test-only stand-ins that publish the observer contract's datastore keys (docs: observer-contract).
+"""Test-only stand-ins that publish the observer contract's datastore keys and log columns.
 
 They are not observers: ``ScriptedResidual`` publishes a residual given as a function of time (to
 check the compliance law's arithmetic on the kinematic robot, whose q always equals q_d), and
-``RawResidual`` publishes the raw tracking error r = q_d − q (the raw-threshold baseline) so that
-compliance runs on the simulated robot before the real ``contact_observer`` plugin exists.
+``RawResidual`` publishes the raw tracking error r = q_d − q, thresholded at δ (the raw-threshold
+baseline), so that compliance and the experiments run on the simulated robot before the real
+``contact_observer`` plugin exists. ``register_raw_residual`` installs the latter as the plugin type
+``raw_residual`` through a real entry point (a dist-info on ``sys.path``), as a third party would.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
+import pytest
+from pydantic import Field
 
 from taskqp.controller import Controller
 from taskqp.plugin import Plugin, PluginConfig
+from taskqp.registry import registry
 
 ARM = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll")
 DELTA = np.deg2rad(2.5)  # rad, the paper's threshold
 
 
+class RawResidualConfig(PluginConfig):
+    joints: list[str] = Field(default_factory=lambda: list(ARM))
+    delta_deg: float = 2.5
+
+
 class _Publisher(Plugin):
-    def __init__(self, controller: Controller, joints: Sequence[str], delta: float) -> None:
-        super().__init__(PluginConfig(type="stand_in", name="contact_observer"), controller)
+    def _publish_keys(self, controller: Controller, joints: Sequence[str], delta: float) -> None:
+        self.joints = list(joints)
         self.indices = np.array([controller.robot.joint_index(j) for j in joints], dtype=int)
         store = controller.datastore
-        store.make("contact_observer.joints", tuple(joints))
-        store.make("contact_observer.delta", float(delta))
-        self.r = store.make("contact_observer.residual", np.zeros(len(joints)))
-        self.flags = store.make("contact_observer.contact", np.zeros(len(joints), dtype=bool))
+        store.make(f"{self.name}.joints", tuple(joints))
+        store.make(f"{self.name}.delta", float(delta))
+        self.r = store.make(f"{self.name}.residual", np.zeros(len(joints)))
+        self.flags = store.make(f"{self.name}.contact", np.zeros(len(joints), dtype=bool))
         self.delta = delta
+
+    def reset(self, ctrl: Controller) -> None:
+        self.r[:] = 0.0
+        self.flags[:] = False
 
     def publish(self, r: np.ndarray) -> None:
         self.r[:] = r
         np.greater_equal(np.abs(r), self.delta, out=self.flags)
+
+    def log_values(self) -> dict[str, float]:
+        values = {f"r.{j}": float(v) for j, v in zip(self.joints, self.r, strict=True)}
+        values |= {f"contact.{j}": float(f) for j, f in zip(self.joints, self.flags, strict=True)}
+        return values
 
 
 class ScriptedResidual(_Publisher):
     def __init__(
         self, controller: Controller, residual: Callable[[float], np.ndarray], joints: Sequence[str] = ARM
     ) -> None:
-        super().__init__(controller, joints, DELTA)
+        super().__init__(PluginConfig(type="scripted", name="contact_observer"), controller)
+        self._publish_keys(controller, joints, DELTA)
         self.residual = residual
 
     def after(self, ctrl: Controller) -> None:
@@ -47,8 +68,24 @@ class ScriptedResidual(_Publisher):
 
 
 class RawResidual(_Publisher):
-    def __init__(self, controller: Controller, joints: Sequence[str] = ARM) -> None:
-        super().__init__(controller, joints, DELTA)
+    Config = RawResidualConfig
+
+    def __init__(self, config: RawResidualConfig, controller: Controller) -> None:
+        super().__init__(config, controller)
+        self._publish_keys(controller, config.joints, np.deg2rad(config.delta_deg))
 
     def after(self, ctrl: Controller) -> None:
         self.publish(ctrl.q_d[self.indices] - ctrl.q_measured[self.indices])
+
+
+def register_raw_residual(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make ``raw_residual`` a plugin type for this test (a dist-info on sys.path, registry re-read)."""
+    info = root / "taskqp_test_stand_in-1.0.dist-info"
+    info.mkdir(parents=True, exist_ok=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: taskqp-test-stand-in\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(
+        "[taskqp.plugins]\nraw_residual = tests.compliance.stand_in:RawResidual\n"
+    )
+    monkeypatch.syspath_prepend(str(root))
+    registry.cache_clear()
+    monkeypatch.setattr("taskqp.registry.registry", registry)  # same function, fresh cache

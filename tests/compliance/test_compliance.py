@@ -178,5 +178,5 @@ def test_configuration_errors_name_the_key() -> None:
     config = ControllerConfig.model_validate(
         {"robot": "pepper", "tasks": [{"type": "posture"}], "plugins": [{"type": "compliance"}]}
     )
-    with pytest.raises(ConfigError, match="no observer publishes 'contact_observer.joints'"):
+    with pytest.raises(ConfigError, match=r"no observer publishes 'contact_observer\.joints'"):
         Controller(config, robot=robot("pepper")).run(0.1)

@@ -1,0 +1,57 @@
+# The paper's first experiment (Sec. V, Fig. 5): a person sits beside Pepper, their back to the robot's
+# left (etc/scenarios/person_back.yaml); Pepper opens its left arm (LShoulderRoll 0.1 → 1.4 rad) towards
+# the back and must stop when it touches it. One case per LShoulderPitch target (the hand meets the back
+# lower or higher); conditions: no observer (the arm keeps pushing) and each observer with the
+# compliance law at K_c = K_v = 0 (stop on contact), held until the end (dwell: null).
+description: stop on contact with a person's back, at several shoulder pitch targets
+duration: 5.0  # s
+scenario: ../scenarios/person_back.yaml
+controller:
+  robot: pepper
+  timestep: 0.012
+  integration: open_loop
+  interface: {type: zenoh, timeout: 2.0}
+  tasks:
+    - {type: posture, stiffness: 4.0}  # 1/s²: opens at up to ~1 rad/s
+  constraints:
+    - type: joint_limits
+    - type: self_collision
+figure_joint: LShoulderRoll
+cases:
+  - name: pitch 0.5
+    plugins:
+      - type: posture_sequence
+        waypoints:
+          - {at: 0.0, target: {LShoulderPitch: 0.5, LShoulderRoll: 0.1, LElbowYaw: -1.5, LElbowRoll: -0.1}}
+          - {at: 1.5, target: {LShoulderRoll: 1.4}}
+  - name: pitch 0.8
+    plugins:
+      - type: posture_sequence
+        waypoints:
+          - {at: 0.0, target: {LShoulderPitch: 0.8, LShoulderRoll: 0.1, LElbowYaw: -1.5, LElbowRoll: -0.1}}
+          - {at: 1.5, target: {LShoulderRoll: 1.4}}
+  - name: pitch 1.1
+    plugins:
+      - type: posture_sequence
+        waypoints:
+          - {at: 0.0, target: {LShoulderPitch: 1.1, LShoulderRoll: 0.1, LElbowYaw: -1.5, LElbowRoll: -0.1}}
+          - {at: 1.5, target: {LShoulderRoll: 1.4}}
+conditions:
+  - name: observer off
+  - name: raw threshold
+    plugins:
+      - {type: contact_observer, kind: raw}
+      - type: compliance
+        dwell: null
+        gains:
+          LShoulderPitch: {K_c: 0, K_v: 0}
+          LShoulderRoll: {K_c: 0, K_v: 0}
+          LElbowYaw: {K_c: 0, K_v: 0}
+          LElbowRoll: {K_c: 0, K_v: 0}
+table:
+  - first_contact_s
+  - detection_delay_ms
+  - detections_before_contact
+  - peak_contact_N
+  - final_contact_N
+  - contact_impulse_Ns

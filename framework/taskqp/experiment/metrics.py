@@ -1,0 +1,159 @@
+"""Metrics of one experiment run, from its log: what really happened comes from the ``truth`` columns
+(contact and applied forces, true joint angles), what the robot believed from the observer's columns.
+
+Conventions: a *detection* is a sample where any monitored joint's ``<observer>.contact.<joint>`` is 1;
+a *detection event* its rising edge. A push is a run of samples with an applied external force
+(``interface.truth.external.*`` > 0). The residual r = ε − ε_exp has the sign of q_d − q, so a push
+that drives a joint positive (τ_ext > 0) makes r < 0: the direction is correct when sign(r) = −sign(τ_ext).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+TRUTH = "interface.truth."
+NAN = math.nan
+
+
+@dataclass(frozen=True)
+class PushSpec:
+    """What a scripted push was (its timing and magnitude are read back from the truth columns)."""
+
+    link: str
+    point: tuple[float, float, float]  # m, link frame
+    direction: tuple[float, float, float]  # unit, world frame
+
+
+@dataclass(frozen=True)
+class Settings:
+    monitored: Sequence[str]  # joints the observer flags
+    observer: str = "contact_observer"  # log prefix of the observer's columns
+    warmup: float = 0.5  # s at the start left out of every count (the controller settles)
+    late: float = 0.1  # s after a push ends within which a detection still counts for it
+    settle: float = 0.5  # s after a push or a contact not counted as push-free motion
+    torque_floor: float = 0.1  # N·m: joints a push loads less are left out of the direction score
+
+
+Columns = Mapping[str, np.ndarray]
+
+
+def _links(log: Columns, kind: str) -> list[str]:
+    prefix = f"{TRUTH}{kind}."
+    return [c[len(prefix) :] for c in log if c.startswith(prefix)]
+
+
+def segments(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) index ranges where ``mask`` is true."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def summed(log: Columns, kind: str, n: int) -> np.ndarray:
+    total = np.zeros(n)
+    for link in _links(log, kind):
+        total += np.nan_to_num(np.asarray(log[f"{TRUTH}{kind}.{link}"], dtype=float))
+    return total
+
+
+def flags(log: Columns, s: Settings) -> np.ndarray | None:
+    """(samples, joints) bool: the observer's flags, None when no observer ran."""
+    names = [f"{s.observer}.contact.{j}" for j in s.monitored]
+    if not all(n in log for n in names):
+        return None
+    return np.stack([np.asarray(log[n]) > 0.5 for n in names], axis=1)
+
+
+def contact_metrics(log: Columns, s: Settings) -> dict[str, float]:
+    """Contact with the surroundings (e.g. the person's back): first contact, detection delay, forces."""
+    t = np.asarray(log["t"], dtype=float)
+    dt = float(t[1] - t[0])
+    force = summed(log, "contact", len(t))  # N, summed over links
+    touching = force > 0.0
+    out = {
+        "first_contact_s": NAN,
+        "detection_delay_ms": NAN,
+        "detections_before_contact": NAN,
+        "peak_contact_N": float(force.max()),
+        "final_contact_N": float(force[t >= t[-1] - 0.25].mean()),
+        "contact_impulse_Ns": float(force.sum() * dt),
+    }
+    flagged = flags(log, s)
+    if flagged is not None:
+        anyflag: np.ndarray = np.any(flagged, axis=1) & (t >= s.warmup)
+        first = int(np.argmax(touching)) if touching.any() else len(t)
+        out["detections_before_contact"] = float(len(segments(anyflag[:first])))
+    if touching.any():
+        first = int(np.argmax(touching))
+        out["first_contact_s"] = float(t[first])
+        if flagged is not None:
+            later = np.flatnonzero(np.any(flagged, axis=1)[first:])
+            if later.size:
+                out["detection_delay_ms"] = float(later[0] * dt * 1e3)
+    return out
+
+
+def push_metrics(
+    log: Columns,
+    s: Settings,
+    pushes: Sequence[PushSpec],
+    torque: np.ndarray | None = None,
+    displacement: np.ndarray | None = None,
+) -> dict[str, float]:
+    """Pushes (applied forces): share detected, delay, false detections per minute of push-free motion,
+    direction correctness, impulse, displacement.
+
+    ``torque``: (samples, monitored joints) true external joint torque τ_ext = Jᵀf (N·m) from truth;
+    ``displacement``: per push, m of the push point along the push over the push (see ``kinematics``).
+    """
+    t = np.asarray(log["t"], dtype=float)
+    dt = float(t[1] - t[0])
+    applied = summed(log, "external", len(t))  # N
+    spans = segments(applied > 0.0)
+    if len(spans) != len(pushes):
+        raise ValueError(f"{len(spans)} pushes in the truth columns, {len(pushes)} scripted")
+    flagged = flags(log, s)
+    out: dict[str, float] = {
+        "pushes": float(len(spans)),
+        "push_impulse_Ns": float(applied.sum() * dt),
+        "peak_push_N": float(applied.max()) if len(t) else NAN,
+        "displacement_mm": float(np.mean(displacement) * 1e3)
+        if displacement is not None and len(pushes)
+        else NAN,
+    }
+    busy = summed(log, "contact", len(t)) > 0.0
+    late = round(s.late / dt)
+    for start, stop in spans:
+        busy[start : min(len(t), stop + round(s.settle / dt))] = True
+    free = ~busy & (t >= s.warmup)
+    out["free_minutes"] = float(free.sum() * dt / 60.0)
+    if flagged is None:
+        out.update(detected_share=NAN, detection_delay_ms=NAN, false_detections=NAN)
+        out.update(false_per_min=NAN, direction_correct=NAN)
+        return out
+    anyflag: np.ndarray = np.any(flagged, axis=1)
+    delays = []
+    for start, stop in spans:
+        hits = np.flatnonzero(anyflag[start : min(len(t), stop + late)])
+        if hits.size:
+            delays.append(hits[0] * dt * 1e3)
+    out["detected_share"] = len(delays) / len(spans) if spans else NAN
+    out["detection_delay_ms"] = float(np.median(delays)) if delays else NAN
+    rising = np.flatnonzero(anyflag & ~np.concatenate([[False], anyflag[:-1]]))
+    false = int(np.count_nonzero(free[rising]))
+    out["false_detections"] = float(false)
+    out["false_per_min"] = false / out["free_minutes"] if out["free_minutes"] > 0 else NAN
+    if torque is not None:
+        residual = np.stack([np.asarray(log[f"{s.observer}.r.{j}"]) for j in s.monitored], axis=1)
+        during = np.zeros(len(t), dtype=bool)
+        for start, stop in spans:
+            during[start:stop] = True
+        scored = flagged & during[:, None] & (np.abs(torque) >= s.torque_floor)
+        correct = np.sign(residual) == -np.sign(torque)
+        out["direction_correct"] = float(correct[scored].mean()) if scored.any() else NAN
+    else:
+        out["direction_correct"] = NAN
+    return out
