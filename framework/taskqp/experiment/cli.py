@@ -25,6 +25,10 @@ COLUMNS: dict[str, tuple[str, str, float]] = {
     "push_impulse_Ns": ("push impulse [N·s]", ".2f", 1.0),
     "peak_push_N": ("peak push [N]", ".1f", 1.0),
     "displacement_mm": ("displacement along push [mm]", ".1f", 1.0),
+    "releases": ("releases", ".0f", 1.0),
+    "release_qddot_peak": ("peak q̈_d at release [rad/s²]", ".2f", 1.0),
+    "release_jump": ("peak Δq̈_d per step at release [rad/s²]", ".2f", 1.0),
+    "release_qdot_peak": ("peak q̇_d at release [rad/s]", ".2f", 1.0),
 }
 
 

@@ -41,6 +41,7 @@ class PushSchedule(_Strict):
     force: Range = (5.0, 20.0)  # N
     ramp: Annotated[float, Field(ge=0)] = 0.05  # s
     end: Annotated[float, Field(ge=0)] = 1.0  # s before the run's end with no push starting
+    stiffness: Positive | None = None  # N/m: hands pressing in (see taskqp.sim.scenario); None: forces
 
     @model_validator(mode="after")
     def _ordered(self) -> PushSchedule:
@@ -70,6 +71,7 @@ class PushSchedule(_Strict):
                     onset=round(onset, 3),
                     duration=round(length, 3),
                     ramp=self.ramp,
+                    stiffness=self.stiffness,
                 )
             )
             onset += length + float(rng.uniform(*self.gap))

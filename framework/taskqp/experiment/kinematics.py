@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from taskqp.experiment.metrics import TRUTH, Columns, PushSpec, segments, summed
+from taskqp.experiment.metrics import TRUTH, Columns, PushSpec, summed, windows
 from taskqp.robot.model import RobotModel
 
 
@@ -24,11 +24,11 @@ def push_kinematics(
     model, data = robot.model, robot.model.createData()
     torque = np.zeros((n, len(joints)))
     travel = np.zeros(len(pushes))
-    for i, ((start, stop), push) in enumerate(zip(segments(applied > 0.0), pushes, strict=True)):
+    for i, ((start, stop), push) in enumerate(zip(windows(log, pushes), pushes, strict=True)):
         frame = robot.frame_id(push.link)
         direction = np.asarray(push.direction)
         ends = []
-        for k in range(start, stop):
+        for k in range(start, min(stop, n)):
             pin.forwardKinematics(model, data, q[k])
             pin.updateFramePlacements(model, data)
             placement = data.oMf[frame]
@@ -36,7 +36,7 @@ def push_kinematics(
             jac = pin.computeFrameJacobian(model, data, q[k], frame, pin.LOCAL_WORLD_ALIGNED)
             linear = jac[:3] - pin.skew(offset) @ jac[3:]  # the point's Jacobian
             torque[k] = (linear.T @ (applied[k] * direction))[columns]
-            if k in (start, stop - 1):
+            if k in (start, min(stop, n) - 1):
                 ends.append(placement.translation + offset)
-        travel[i] = float((ends[-1] - ends[0]) @ direction)
+        travel[i] = float((ends[-1] - ends[0]) @ direction) if ends else 0.0
     return torque, travel

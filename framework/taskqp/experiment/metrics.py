@@ -2,9 +2,12 @@
 (contact and applied forces, true joint angles), what the robot believed from the observer's columns.
 
 Conventions: a *detection* is a sample where any monitored joint's ``<observer>.contact.<joint>`` is 1;
-a *detection event* its rising edge. A push is a run of samples with an applied external force
-(``interface.truth.external.*`` > 0). The residual r = ε − ε_exp has the sign of q_d − q, so a push
-that drives a joint positive (τ_ext > 0) makes r < 0: the direction is correct when sign(r) = −sign(τ_ext).
+a *detection event* its rising edge. A push lasts from its scripted onset to its end in the robot's
+time (the log's ``seq`` × timestep); what it applied is read from ``interface.truth.external.*`` (a
+pressing hand may apply nothing for part of a push, once the arm has got away). The residual
+r = ε − ε_exp has the sign of q_d − q, so a push that drives a joint positive (τ_ext > 0) makes r < 0:
+the direction is correct when sign(r) = −sign(τ_ext). The displacement along a push includes the arm's
+own motion meanwhile; with directions uniform on the sphere that part averages out over pushes.
 """
 
 from __future__ import annotations
@@ -21,11 +24,24 @@ NAN = math.nan
 
 @dataclass(frozen=True)
 class PushSpec:
-    """What a scripted push was (its timing and magnitude are read back from the truth columns)."""
+    """Where, when and in which direction a scripted push pressed (its force is read from truth)."""
 
     link: str
     point: tuple[float, float, float]  # m, link frame
     direction: tuple[float, float, float]  # unit, world frame
+    onset: float  # s, robot time
+    end: float  # s, robot time
+
+
+def windows(log: Columns, pushes: Sequence[PushSpec]) -> list[tuple[int, int]]:
+    """[start, stop) sample ranges of the pushes, by the robot cycle each row answers."""
+    t = np.asarray(log["t"], dtype=float)
+    dt = float(t[1] - t[0])
+    robot_time = np.asarray(log["seq"], dtype=float) * dt if "seq" in log else t
+    return [
+        (int(np.searchsorted(robot_time, p.onset - 1e-9)), int(np.searchsorted(robot_time, p.end - 1e-9)))
+        for p in pushes
+    ]
 
 
 @dataclass(frozen=True)
@@ -112,12 +128,11 @@ def push_metrics(
     t = np.asarray(log["t"], dtype=float)
     dt = float(t[1] - t[0])
     applied = summed(log, "external", len(t))  # N
-    spans = segments(applied > 0.0)
-    if len(spans) != len(pushes):
-        raise ValueError(f"{len(spans)} pushes in the truth columns, {len(pushes)} scripted")
+    spans = windows(log, pushes)
     flagged = flags(log, s)
     out: dict[str, float] = {
         "pushes": float(len(spans)),
+        "pushes_with_force": float(sum(applied[a:b].max(initial=0.0) > 0.0 for a, b in spans)),
         "push_impulse_Ns": float(applied.sum() * dt),
         "peak_push_N": float(applied.max()) if len(t) else NAN,
         "displacement_mm": float(np.mean(displacement) * 1e3)
@@ -157,3 +172,42 @@ def push_metrics(
     else:
         out["direction_correct"] = NAN
     return out
+
+
+def release_metrics(log: Columns, joints: Sequence[str], compliance: str = "compliance") -> dict[str, float]:
+    """How the compliance law hands a joint back to its reference, from ``<compliance>.phase.<joint>``
+    (0 free, 1 contact, 2 dwell, 3 blend): per episode (a run of non-free samples), the peaks from its
+    last contact sample to 0.25 s after it ends of |q̈_d| (rad/s²), |Δq̈_d| per step (rad/s²) and |q̇_d|
+    (rad/s); medians over the episodes of all joints."""
+    t = np.asarray(log["t"], dtype=float)
+    dt = float(t[1] - t[0])
+    tail = round(0.25 / dt)
+    peaks: list[tuple[float, float, float]] = []
+    for joint in joints:
+        column = f"{compliance}.phase.{joint}"
+        if column not in log:
+            continue
+        phase = np.asarray(log[column])
+        qddot, qdot = np.asarray(log[f"qddot_d.{joint}"]), np.asarray(log[f"qdot_d.{joint}"])
+        jump = np.abs(np.diff(qddot, prepend=qddot[0]))
+        for start, stop in segments(phase > 0.5):
+            contact = np.flatnonzero(phase[start:stop] == 1)
+            if not contact.size or stop + tail > len(t):
+                continue
+            window = slice(start + int(contact[-1]), stop + tail)
+            peaks.append(
+                (
+                    float(np.abs(qddot[window]).max()),
+                    float(jump[window].max()),
+                    float(np.abs(qdot[window]).max()),
+                )
+            )
+    if not peaks:
+        return {"releases": 0.0, "release_qddot_peak": NAN, "release_jump": NAN, "release_qdot_peak": NAN}
+    acc, jump_, vel = np.median(np.asarray(peaks), axis=0)
+    return {
+        "releases": float(len(peaks)),
+        "release_qddot_peak": float(acc),
+        "release_jump": float(jump_),
+        "release_qdot_peak": float(vel),
+    }

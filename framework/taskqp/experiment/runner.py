@@ -19,7 +19,7 @@ import yaml
 from taskqp.errors import InterfaceError, TaskqpError
 from taskqp.experiment.child import start_robot_process, stop_robot_process
 from taskqp.experiment.config import ExperimentConfig
-from taskqp.experiment.metrics import PushSpec, Settings, contact_metrics, push_metrics
+from taskqp.experiment.metrics import PushSpec, Settings, contact_metrics, push_metrics, release_metrics
 from taskqp.sim.scenario import Scenario
 from taskqp.zenoh_config import free_loopback_port
 
@@ -111,8 +111,15 @@ def measure(exp: ExperimentConfig, log: dict[str, np.ndarray], scenario: Scenari
     m = exp.metrics
     settings = Settings(exp.monitored, exp.observer, m.warmup, m.late, m.settle, m.torque_floor)
     metrics = contact_metrics(log, settings)
+    metrics.update(release_metrics(log, exp.monitored))
     pushes = [
-        PushSpec(touch.link, touch.point, tuple(np.asarray(touch.force) / np.linalg.norm(touch.force)))
+        PushSpec(
+            touch.link,
+            touch.point,
+            tuple(np.asarray(touch.force) / np.linalg.norm(touch.force)),
+            touch.onset,
+            touch.end,
+        )
         for touch in sorted(scenario.touches, key=lambda touch: touch.onset)
     ]
     if pushes:

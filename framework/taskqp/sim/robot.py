@@ -69,6 +69,7 @@ class SimRobot:
         )
         self._link_names = {i: n for n, i in self.sim_model.link_bodies.items()}  # body id -> link
         self._touches: list[Touch] = []
+        self._anchors: dict[int, np.ndarray] = {}  # m, world: where each pressing hand started
         self._pending: deque[tuple[int, np.ndarray]] = deque()  # (cycle answered, command)
         self._ref = self.default_q.copy()
         self._encoders = self.default_q.copy()
@@ -88,6 +89,7 @@ class SimRobot:
         self._ref = q0.copy()
         self._pending.clear()
         self._touches = list(self._scenario.touches) if self._scenario is not None else []
+        self._anchors = {}
         self._set_reference_ramp(np.zeros_like(q0))
         mujoco.mj_forward(m, d)
         settle = round(self.config.settle_time / self.physics_dt)
@@ -176,8 +178,13 @@ class SimRobot:
         bodies = self.sim_model.link_bodies
         for touch in self._touches:
             body = bodies[touch.link]
-            d.xfrc_applied[body] += touch.wrench(m, d, body, t)
+            if touch.stiffness is not None and t >= touch.onset and id(touch) not in self._anchors:
+                self._anchors[id(touch)] = touch.point_in_world(d, body)  # where a hand starts pressing
+            d.xfrc_applied[body] += touch.wrench(m, d, body, t, self._anchors.get(id(touch)))
         self._touches = [touch for touch in self._touches if touch.end > t]
+        self._anchors = {
+            id(touch): self._anchors[id(touch)] for touch in self._touches if id(touch) in self._anchors
+        }
 
     def _contact_forces(self) -> dict[str, np.ndarray]:
         m, d, names = self.mj_model, self.mj_data, self._link_names

@@ -2,7 +2,10 @@
 
 A touch pushes with ``force`` (N, world frame) at ``point`` (m, in the link frame, so it moves with
 the link), starting at ``onset`` s after reset, for ``duration`` s, ramped linearly in over the first
-``ramp`` s and out over the last ``ramp`` s.
+``ramp`` s and out over the last ``ramp`` s. With ``stiffness`` (N/m) the touch is a hand rather than
+a pure force: it presses in along the force's direction by |force| / stiffness (ramped the same way)
+from where the point was at onset, and pushes with stiffness × how far it is pressed in, never pulling;
+a link that yields feels less, one that gets away feels nothing.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ class Touch(BaseModel):
     onset: float = Field(ge=0)  # s, after reset
     duration: float = Field(gt=0)  # s
     ramp: float = Field(default=0.02, ge=0)  # s, in and out
+    stiffness: float | None = Field(default=None, gt=0)  # N/m: a hand pressing in; None: a pure force
 
     @model_validator(mode="after")
     def _ramps_fit(self) -> Touch:
@@ -51,10 +55,27 @@ class Touch(BaseModel):
             return 1.0
         return min(1.0, (t - self.onset) / self.ramp, (self.end - t) / self.ramp)
 
-    def wrench(self, model: mujoco.MjModel, data: mujoco.MjData, body: int, t: float) -> np.ndarray:
-        """(force, torque about the body's COM) in world, as ``xfrc_applied`` takes them, at time ``t``."""
+    def point_in_world(self, data: mujoco.MjData, body: int) -> np.ndarray:
+        """m, where the touched point is now."""
+        return data.xpos[body] + data.xmat[body].reshape(3, 3) @ np.asarray(self.point)
+
+    def wrench(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        body: int,
+        t: float,
+        anchor: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(force, torque about the body's COM) in world, as ``xfrc_applied`` takes them, at time ``t``;
+        ``anchor``: with ``stiffness``, where the point was at onset (m, world)."""
+        point = self.point_in_world(data, body)
         force = self.scale(t) * np.asarray(self.force)
-        point = data.xpos[body] + data.xmat[body].reshape(3, 3) @ np.asarray(self.point)
+        if self.stiffness is not None and anchor is not None:
+            magnitude = float(np.linalg.norm(self.force))
+            direction = np.asarray(self.force) / magnitude if magnitude > 0 else np.zeros(3)
+            pressed = self.scale(t) * magnitude / self.stiffness - float((point - anchor) @ direction)
+            force = self.stiffness * max(pressed, 0.0) * direction
         return np.concatenate([force, np.cross(point - data.xipos[body], force)])
 
 
