@@ -2,8 +2,8 @@
 # while a person pushes the arm now and then; with the compliance law (Eq. 1, Table I's gains) the arm
 # yields in the direction of the push. The pushes are hands pressing in (stiffness 400 N/m) with 5–20 N
 # (what a hand would press with against a rigid arm), for 0.5–1 s, at random times, links and directions
-# (uniform on the sphere). Conditions: the stiff arm (observer on, no compliance), compliance with the
-# dwell-and-blend release, and compliance switching straight back (the paper's abrupt release).
+# (uniform on the sphere). Conditions: compliance with the dwell-and-blend release, compliance switching
+# straight back (the paper's abrupt release), and the stiff arm (observer on, no compliance).
 description: guided by touch — random set-points, scripted pushes, compliance against a stiff arm
 duration: 60.0  # s per run
 controller:
@@ -37,9 +37,6 @@ cases:
         margin: 0.1
         seed: 0  # + the run's seed
 conditions:
-  - name: stiff arm
-    plugins:
-      - {type: contact_observer, kind: raw}
   - name: compliance
     plugins:
       - {type: contact_observer, kind: raw}
@@ -48,6 +45,9 @@ conditions:
     plugins:
       - {type: contact_observer, kind: raw}
       - {type: compliance, dwell: 0.0, blend: 0.0}
+  - name: stiff arm
+    plugins:
+      - {type: contact_observer, kind: raw}
 table:
   - pushes
   - detected_share

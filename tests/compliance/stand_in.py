@@ -4,28 +4,28 @@ They are not observers: ``ScriptedResidual`` publishes a residual given as a fun
 check the compliance law's arithmetic on the kinematic robot, whose q always equals q_d), and
 ``RawResidual`` publishes the raw tracking error r = q_d − q, thresholded at δ (the raw-threshold
 baseline), so that compliance and the experiments run on the simulated robot before the real
-``contact_observer`` plugin exists. ``register_raw_residual`` installs the latter as the plugin type
-``raw_residual`` through a real entry point (a dist-info on ``sys.path``), as a third party would.
+``contact_observer`` plugin exists. ``install_raw_observer`` registers the latter under that name
+through a real entry point (a dist-info), as a third party would.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
-import pytest
 from pydantic import Field
 
 from taskqp.controller import Controller
 from taskqp.plugin import Plugin, PluginConfig
-from taskqp.registry import registry
 
 ARM = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll")
 DELTA = np.deg2rad(2.5)  # rad, the paper's threshold
 
 
 class RawResidualConfig(PluginConfig):
+    kind: Literal["raw"] = "raw"  # the contract's raw-threshold observer: ε_exp = 0
     joints: list[str] = Field(default_factory=lambda: list(ARM))
     delta_deg: float = 2.5
 
@@ -78,14 +78,15 @@ class RawResidual(_Publisher):
         self.publish(ctrl.q_d[self.indices] - ctrl.q_measured[self.indices])
 
 
-def register_raw_residual(root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Make ``raw_residual`` a plugin type for this test (a dist-info on sys.path, registry re-read)."""
+def install_raw_observer(root: Path) -> Path:
+    """A dist-info under ``root`` registering ``RawResidual`` as the plugin type ``contact_observer``
+    (the contract's raw-threshold kind) through a real entry point; put ``root`` on ``sys.path`` or
+    ``PYTHONPATH``. Only until the real ``contact_observer`` is installed: both would be a registry
+    error (a name registered twice)."""
     info = root / "taskqp_test_stand_in-1.0.dist-info"
     info.mkdir(parents=True, exist_ok=True)
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: taskqp-test-stand-in\nVersion: 1.0\n")
     (info / "entry_points.txt").write_text(
-        "[taskqp.plugins]\nraw_residual = tests.compliance.stand_in:RawResidual\n"
+        "[taskqp.plugins]\ncontact_observer = tests.compliance.stand_in:RawResidual\n"
     )
-    monkeypatch.syspath_prepend(str(root))
-    registry.cache_clear()
-    monkeypatch.setattr("taskqp.registry.registry", registry)  # same function, fresh cache
+    return root

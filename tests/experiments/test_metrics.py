@@ -38,7 +38,9 @@ def test_contact_metrics() -> None:
     flag[10:12] = 1  # in the warm-up: not counted
     flag[100:103] = 1  # a false detection before the contact
     flag[306:] = 1  # 6 rows after the contact
+    log["interface.truth.contact.l_wrist"][500] = np.nan  # a truth that did not arrive
     m = contact_metrics(log, SETTINGS)
+    assert m["truth_missing"] == 1.0
     assert m["first_contact_s"] == pytest.approx(3.6)
     assert m["detection_delay_ms"] == pytest.approx(72.0)
     assert m["detections_before_contact"] == 1.0

@@ -132,7 +132,9 @@ class ExperimentConfig(_Strict):
             {**p, "seed": p["seed"] + seed} if isinstance(p.get("seed"), int) else p
             for p in (*self.cases[case].plugins, *self.conditions[condition].plugins)
         ]
-        interface = {**self.controller.get("interface", {}), "endpoint": endpoint, "truth": True}
+        # A robot process just started may take a while to answer on a loaded machine.
+        interface = {"connect_timeout": 60.0, **self.controller.get("interface", {})}
+        interface |= {"endpoint": endpoint, "truth": True}
         data = {**self.controller, "plugins": plugins, "interface": interface, "duration": self.duration}
         return validate(ControllerConfig, data, file=self.file, prefix=("controller",))
 

@@ -69,6 +69,7 @@ def segments(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def summed(log: Columns, kind: str, n: int) -> np.ndarray:
+    """N, summed over links; a row whose truth did not arrive (NaN) counts as 0 (see ``truth_missing``)."""
     total = np.zeros(n)
     for link in _links(log, kind):
         total += np.nan_to_num(np.asarray(log[f"{TRUTH}{kind}.{link}"], dtype=float))
@@ -89,7 +90,11 @@ def contact_metrics(log: Columns, s: Settings) -> dict[str, float]:
     dt = float(t[1] - t[0])
     force = summed(log, "contact", len(t))  # N, summed over links
     touching = force > 0.0
+    missing = np.zeros(len(t), dtype=bool)
+    for link in _links(log, "contact"):
+        missing |= np.isnan(np.asarray(log[f"{TRUTH}contact.{link}"], dtype=float))
     out = {
+        "truth_missing": float(missing.sum()),  # rows whose truth did not arrive in time
         "first_contact_s": NAN,
         "detection_delay_ms": NAN,
         "detections_before_contact": NAN,

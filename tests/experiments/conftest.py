@@ -1,0 +1,26 @@
+"""The raw-threshold observer stand-in, registered as ``contact_observer`` for these tests (in this
+process and in the subprocesses they start) until the real plugin is installed."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+
+import pytest
+
+from taskqp.registry import registry
+from tests.compliance.stand_in import install_raw_observer
+from tests.conftest import ROOT
+
+
+@pytest.fixture
+def raw_observer(
+    tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
+) -> Iterator[dict[str, str]]:
+    """Yields the environment for subprocesses that must see it."""
+    root = install_raw_observer(tmp_path_factory.mktemp("stand_in"))
+    monkeypatch.syspath_prepend(str(root))
+    registry.cache_clear()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), str(ROOT)])}
+    yield env
+    registry.cache_clear()

@@ -1,0 +1,117 @@
+"""`taskqp experiment` and `taskqp plot` end to end over Zenoh (short runs of the shipped experiments):
+metrics.json per seed and aggregated, taken from the truth columns of the logs written; one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import yaml
+
+TASKQP = [sys.executable, "-m", "taskqp.cli"]
+
+
+def taskqp(*args: str, env: dict[str, str], timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*TASKQP, *args], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def truth_sum(log: Path, kind: str) -> np.ndarray:
+    table = pq.read_table(log)
+    columns = [c for c in table.column_names if c.startswith(f"interface.truth.{kind}.")]
+    return np.nansum([table[c].to_numpy() for c in columns], axis=0)  # NaN: a truth that did not arrive
+
+
+def test_stop_on_contact_short(tmp_path: Path, raw_observer: dict[str, str]) -> None:
+    result = taskqp(
+        "experiment", "stop_on_contact", "--duration", "3.2", "--out", str(tmp_path), env=raw_observer
+    )
+    assert result.returncode == 0, result.stderr
+    assert "| pitch 0.8 | observer off |" in result.stdout
+    document = json.loads((tmp_path / "metrics.json").read_text())
+    assert len(document["runs"]) == 3 * 2 and document["seeds"] == 1
+    for run in document["runs"]:
+        force = truth_sum(Path(run["log"]), "contact")
+        m = run["metrics"]
+        assert (
+            m["truth_missing"] == np.isnan(pq.read_table(run["log"])["interface.truth.contact.l_wrist"]).sum()
+        )
+        assert m["peak_contact_N"] == force.max()
+        assert m["contact_impulse_Ns"] == np.float64(force.sum() * 0.012)
+        if run["condition"] == "observer off":  # the arm opens from 1.5 s and reaches the back
+            assert 1.8 < m["first_contact_s"] < 3.0 and m["peak_contact_N"] > 3.0
+            assert m["detection_delay_ms"] is None  # no observer: no detection figure
+    aggregate = document["aggregate"]["pitch 0.8"]["observer off"]
+    assert aggregate["peak_contact_N"] == next(
+        r["metrics"]["peak_contact_N"]
+        for r in document["runs"]
+        if r["case"] == "pitch 0.8" and r["condition"] == "observer off"
+    )
+    assert {p.name for p in tmp_path.glob("*.png")} == {"pitch_0.5.png", "pitch_0.8.png", "pitch_1.1.png"}
+
+
+def test_guided_compliance_short_two_seeds(tmp_path: Path, raw_observer: dict[str, str]) -> None:
+    result = taskqp(
+        "experiment",
+        "guided_compliance",
+        "--duration",
+        "10",
+        "--seeds",
+        "2",
+        "--out",
+        str(tmp_path),
+        env=raw_observer,
+    )
+    assert result.returncode == 0, result.stderr
+    document = json.loads((tmp_path / "metrics.json").read_text())
+    assert len(document["runs"]) == 2 * 3
+    by_seed: dict[int, list[float]] = {}
+    for run in document["runs"]:
+        m = run["metrics"]
+        scenario = yaml.safe_load((Path(run["log"]).parent / "scenario.yaml").read_text())
+        assert m["pushes"] == len(scenario["touches"]) >= 2
+        assert m["push_impulse_Ns"] == np.float64(truth_sum(Path(run["log"]), "external").sum() * 0.012)
+        by_seed.setdefault(run["seed"], []).append(m["pushes"])
+        assert 0.0 <= m["detected_share"] <= 1.0 and m["free_minutes"] > 0.0
+    assert by_seed[0] != by_seed[1] or document["runs"][0]["metrics"] != document["runs"][3]["metrics"]
+    pooled = document["aggregate"]["random set-points"]["compliance"]
+    runs = [r["metrics"] for r in document["runs"] if r["condition"] == "compliance"]
+    assert pooled["false_per_min"] == sum(m["false_detections"] for m in runs) / sum(
+        m["free_minutes"] for m in runs
+    )
+
+
+def test_plot_globs_and_errors(tmp_path: Path, raw_observer: dict[str, str]) -> None:
+    run = taskqp(
+        "experiment", "stop_on_contact", "--duration", "1.0", "--out", str(tmp_path), env=raw_observer
+    )
+    assert run.returncode == 0, run.stderr
+    log = tmp_path / "seed-0" / "pitch_0.8" / "raw_threshold" / "log.parquet"
+    out = tmp_path / "r.png"
+    result = taskqp(
+        "plot", str(log), "contact_observer.r.*", "q_d.LShoulderRoll", "--out", str(out), env=raw_observer
+    )
+    assert result.returncode == 0, result.stderr
+    assert out.stat().st_size > 10_000
+    bad = taskqp("plot", str(log), "contact_observr.*", env=raw_observer)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == [f"taskqp: error: {log}: no column matches 'contact_observr.*'"]
+    missing = taskqp("plot", str(tmp_path / "nope.parquet"), "t", env=raw_observer)
+    assert missing.returncode == 2 and "nope.parquet: file not found" in missing.stderr
+
+
+def test_experiment_errors_are_one_line(tmp_path: Path, raw_observer: dict[str, str]) -> None:
+    unknown = taskqp("experiment", "nope", env=raw_observer)
+    assert unknown.returncode == 2 and "Traceback" not in unknown.stderr
+    assert "no experiment named 'nope' (known: guided_compliance, stop_on_contact" in unknown.stderr
+    broken = yaml.safe_load(Path("etc/experiments/guided_compliance.yaml").read_text())
+    broken["conditions"][0]["plugins"][1]["gains"] = {"LShoulderPitch": {"K_c": -1, "K_v": 0}}
+    path = tmp_path / "broken.yaml"
+    path.write_text(yaml.safe_dump(broken))
+    result = taskqp("experiment", str(path), "--out", str(tmp_path / "out"), env=raw_observer)
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+    assert f"{path}: conditions[0].plugins[1].gains.LShoulderPitch.K_c: " in result.stderr
+    assert not (tmp_path / "out" / "seed-0").exists()  # refused before any robot process started
