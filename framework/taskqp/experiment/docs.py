@@ -1,0 +1,165 @@
+"""Regenerate docs/experiments.md: run both shipped experiments, write their tables, the checks
+against the targets of the issue, and the figures (copied to docs/figures/experiments/).
+
+    python -m taskqp.experiment.docs [--seeds 5] [--out out/experiments] [--docs docs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from taskqp.experiment.cli import markdown_table, resolve
+from taskqp.experiment.config import ExperimentConfig
+from taskqp.experiment.report import figures, run_and_report
+
+
+def _value(document: dict[str, Any], case: str, condition: str, key: str) -> float:
+    value = document["aggregate"][case][condition].get(key)
+    return math.nan if value is None else float(value)
+
+
+def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[str]:
+    """The issue's 'done when' figures for every condition with an observer, from the aggregates."""
+    lines = []
+    with_observer = [c.name for c in exp.conditions if any(p.get("type") == exp.observer for p in c.plugins)]
+    if name == "stop_on_contact":
+        for condition in with_observer:
+            delays = [_value(document, c.name, condition, "detection_delay_ms.max") for c in exp.cases]
+            ratios = [
+                _value(document, c.name, "observer off", "peak_contact_N")
+                / max(_value(document, c.name, condition, "peak_contact_N"), 1e-9)
+                for c in exp.cases
+            ]
+            early = sum(_value(document, c.name, condition, "detections_before_contact") for c in exp.cases)
+            lines.append(
+                f"- **{condition}**: worst detection delay per target "
+                f"{', '.join('–' if math.isnan(d) else f'{d:.0f} ms' for d in delays)} (target ≤ 100 ms); "
+                f"peak force observer off ÷ {condition}: "
+                f"{', '.join(f'{r:.1f}×' for r in ratios)} (target ≥ 3×); "
+                f"detections before the first contact, all targets: {early:.1f} per run"
+            )
+    else:
+        (case,) = [c.name for c in exp.cases]
+        stiff = next((c.name for c in exp.conditions if "stiff" in c.name), None)
+        for condition in with_observer:
+            if condition == stiff:
+                continue
+            ratio = (
+                _value(document, case, stiff, "push_impulse_Ns")
+                / _value(document, case, condition, "push_impulse_Ns")
+                if stiff
+                else math.nan
+            )
+            share = 100 * _value(document, case, condition, "detected_share")
+            lines.append(
+                f"- **{condition}**: pushes detected {share:.1f} % "
+                f"(target ≥ 95 %); false detections {_value(document, case, condition, 'false_per_min'):.2f} "
+                f"per minute of push-free motion (target ≤ 1); direction correct "
+                f"{100 * _value(document, case, condition, 'direction_correct'):.1f} % (target ≥ 95 %); "
+                f"push impulse stiff arm ÷ {condition}: {ratio:.2f}× (target ≥ 2×)"
+            )
+    return lines
+
+
+def section(name: str, exp: ExperimentConfig, document: dict[str, Any], images: list[str], seeds: int) -> str:
+    conditions = "\n".join(
+        f"- *{c.name}*: "
+        + (", ".join(yaml.safe_dump(p, default_flow_style=True).strip() for p in c.plugins) or "—")
+        for c in exp.conditions
+    )
+    pictures = "\n\n".join(f"![{Path(i).stem}]({i})" for i in images)
+    return f"""## {name}
+
+{exp.description}. `etc/experiments/{name}.yaml`, {seeds} seed(s), {exp.duration:g} s of robot time per run,
+{len(document["runs"])} runs over Zenoh in {document["wall_s"]:.0f} s of wall time:
+`taskqp experiment {name} --seeds {seeds}`.
+
+Conditions (plugins added to the case's motion):
+
+{conditions}
+
+{markdown_table(document, exp.table)}
+
+Against the issue's targets:
+
+{chr(10).join(checks(name, exp, document))}
+
+{pictures}
+"""
+
+
+HEADER = """# Experiments
+
+The paper's two experiments (Bolotnikova et al., Humanoids 2018, Sec. V) as repeatable runs: each run
+starts the simulated Pepper as a child process, drives it over Zenoh in lockstep, logs the simulator's
+ground truth beside the controller's state, and computes every figure from the log's `interface.truth.*`
+columns (`framework/taskqp/experiment/metrics.py`; tested on logs with known numbers in
+`tests/experiments/test_metrics.py`). `taskqp experiment NAME [--seeds N] [--out DIR] [--duration S]`
+runs one (`NAME`: `stop_on_contact`, `guided_compliance` or a YAML path) and writes `DIR/metrics.json`
+(every metric per run and aggregated: means over seeds, detection share and false detections per
+minute pooled), one figure per case (seed 0) and the logs (`DIR/seed-S/[CASE/]CONDITION/log.parquet`,
+with the scenario played and the robot process's output). `taskqp demo` runs a short version.
+
+What the metrics mean:
+
+- *first contact*: the first row with any contact force on the robot in truth; *detection delay*: from
+  there to the first row where the observer flags any monitored joint; *detections before contact*:
+  flag onsets before it (after the 0.5 s warm-up); *peak / final contact*: the summed contact force, its
+  maximum and its mean over the last 0.25 s; *impulse*: its integral (N·s).
+- a *push* lasts from its scripted onset to its end; *detected* if a joint is flagged during it or within
+  0.1 s after; *false / min*: flag onsets in push-free motion (no push, no contact, not within 0.5 s after
+  either) per minute of it; *direction correct*: flagged joint samples during pushes whose residual's
+  sign is opposite to the true external joint torque τ_ext = Jᵀf (computed from the true joint angles and
+  the push's point and direction), among joints the push loads with at least 0.1 N·m; *push impulse*: the
+  integral of the force the pressing hands really applied (a hand presses in by |F| / 400 N/m, so an arm
+  that yields feels less); *displacement*: the push point's travel along the push over the push (the
+  arm's own motion averages out over directions uniform on the sphere).
+- *release* (from the compliance plugin's `phase.<joint>` log columns): per contact episode, from its
+  last contact sample to 0.25 s after the joint is handed back, the peak |q̈_d|, the peak step-to-step
+  change of q̈_d and the peak |q̇_d|; medians over episodes.
+
+Regenerate this page (about {minutes} minutes on 2 cores): `python -m taskqp.experiment.docs --seeds 5`.
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--out", default="out/experiments")
+    parser.add_argument("--docs", default="docs")
+    parser.add_argument("--duration", type=float, help="override every experiment's run duration (s)")
+    args = parser.parse_args(argv)
+    docs, out = Path(args.docs), Path(args.out)
+    target = docs / "figures" / "experiments"
+    target.mkdir(parents=True, exist_ok=True)
+    sections, wall = [], 0.0
+    for name in ("stop_on_contact", "guided_compliance"):
+        exp = ExperimentConfig.load(resolve(name))
+        if args.duration:
+            exp = exp.model_copy(update={"duration": args.duration})
+        seeds = args.seeds if name == "guided_compliance" else 1  # exp. 1 is one deterministic run per target
+        document = run_and_report(exp, seeds, out / name)
+        if document is None:
+            return 130
+        wall += document["wall_s"]
+        images = []
+        for figure in figures(out / name):
+            copy = target / f"{name}-{figure.name}"
+            shutil.copyfile(figure, copy)
+            images.append(str(copy.relative_to(docs)))
+        sections.append(section(name, exp, document, images, seeds))
+    text = HEADER.replace("{minutes}", f"{math.ceil(wall / 60)}") + "\n" + "\n".join(sections)
+    (docs / "experiments.md").write_text(text)
+    print(f"wrote {docs / 'experiments.md'}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
