@@ -135,6 +135,48 @@ def test_target_ownership_does_not_depend_on_plugin_order(generator: str) -> Non
         assert len({tuple(r) for r in reference[during]}) > 1  # set-points drawn while overridden
 
 
+class Sweep(Plugin):
+    """A generator with feed-forward: LShoulderPitch's reference moves at 0.5 rad/s, with ref_velocity."""
+
+    def __init__(self, controller: Controller) -> None:
+        super().__init__(PluginConfig(type="sweep"), controller)
+        self.task = controller.tasks["posture"]
+        self.joint = controller.robot.joint_index("LShoulderPitch")
+        self.start = 0.0
+
+    def reset(self, ctrl: Controller) -> None:
+        self.start = float(ctrl.q_d[self.joint])
+
+    def before(self, ctrl: Controller) -> None:
+        assert isinstance(self.task, PostureTask)
+        self.task.target[self.joint] = self.start - 0.5 * ctrl.time
+        self.task.ref_velocity[self.joint] = -0.5
+
+
+def test_an_overridden_joint_drops_the_generators_feed_forward() -> None:
+    config = ControllerConfig.model_validate(
+        {
+            "robot": "pepper",
+            "tasks": [{"type": "posture", "stiffness": 20.0}],
+            "constraints": [{"type": "joint_limits"}],
+            "plugins": [
+                {"type": "compliance", "dwell": None, "gains": {j: {"K_c": 0, "K_v": 0} for j in ARM}}
+            ],
+        }
+    )
+    ctrl = Controller(config, robot=robot("pepper"))
+    probe = Probe(ctrl)
+    ctrl.plugins[:0] = [Sweep(ctrl), ScriptedResidual(ctrl, push)]
+    ctrl.plugins.append(probe)
+    ctrl.run(1.5)
+    pitch = robot("pepper").joint_index("LShoulderPitch")
+    qdot = probe.series("qdot_d")[:, pitch]
+    t = np.arange(len(qdot)) * DT
+    assert qdot[np.searchsorted(t, 0.55)] < -0.4  # following the sweep before the contact
+    assert abs(qdot[-1]) < 0.01  # stopped: the sweep's -0.5 rad/s no longer drives it
+    assert probe.task.ref_velocity[pitch] == -0.5  # the generator's value is left as it wrote it
+
+
 def release_peaks(probe: Probe, release: float) -> tuple[float, float, float]:
     """Peak |q̈_d| (rad/s²), |Δq̈_d| per step (rad/s²) and |q̇_d| (rad/s) over the arm from ``release`` s."""
     t = np.arange(len(probe.rows)) * DT

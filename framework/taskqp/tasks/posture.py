@@ -4,7 +4,8 @@ Who owns the target: motion generators (``random_posture``, ``posture_sequence``
 the *reference* (``target``, ``set_target``); a reactive plugin (``compliance``) *overrides* single
 joints (``override``) until it ``release``s them. While a joint is overridden the task tracks the
 override and the reference keeps whatever the generator writes, so the order of the plugins in the
-YAML does not matter and the generator's motion resumes where it is once the joint is released.
+YAML does not matter and the generator's motion resumes where it is once the joint is released. The
+generator's feed-forward (``ref_velocity``, ``ref_acceleration``) is weighed like its reference.
 """
 
 from __future__ import annotations
@@ -73,6 +74,22 @@ class PostureTask(Task):
                 self.target[self.robot.joint_index(name)] = value
         else:
             self.target[:] = target
+
+    def update(self, state: RobotState) -> None:
+        """:meth:`Task.update`, with a generator's feed-forward (``ref_velocity``, ``ref_acceleration``)
+        weighed like its reference on overridden joints: an overridden joint does not keep its speed."""
+        if not self.overridden.any():
+            super().update(state)
+            return
+        v, a = self.ref_velocity.copy(), self.ref_acceleration.copy()
+        keep = np.where(self.overridden, 1.0 - self._share, 1.0)
+        self.ref_velocity *= keep
+        self.ref_acceleration *= keep
+        try:
+            super().update(state)
+        finally:  # the generator's own values, for it to read or keep
+            self.ref_velocity[:] = v
+            self.ref_acceleration[:] = a
 
     def compute(self, state: RobotState) -> None:
         np.subtract(state.q, self.target, out=self.error)
