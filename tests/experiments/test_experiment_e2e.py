@@ -106,7 +106,10 @@ def test_plot_globs_and_errors(tmp_path: Path, raw_observer: dict[str, str]) -> 
 def test_experiment_errors_are_one_line(tmp_path: Path, raw_observer: dict[str, str]) -> None:
     unknown = taskqp("experiment", "nope", env=raw_observer)
     assert unknown.returncode == 2 and "Traceback" not in unknown.stderr
-    assert "no experiment named 'nope' (known: guided_compliance, stop_on_contact" in unknown.stderr
+    assert (
+        "no experiment named 'nope' (known: guided_compliance, release_transition, stop_on_contact;"
+        in unknown.stderr
+    )
     broken = yaml.safe_load(Path("etc/experiments/guided_compliance.yaml").read_text())
     broken["conditions"][0]["plugins"][1]["gains"] = {"LShoulderPitch": {"K_c": -1, "K_v": 0}}
     path = tmp_path / "broken.yaml"
