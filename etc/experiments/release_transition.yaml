@@ -8,7 +8,7 @@ controller:
   robot: pepper
   timestep: 0.012
   integration: open_loop
-  interface: {type: zenoh, timeout: 2.0}
+  interface: {type: zenoh}
   tasks:
     - {type: posture, stiffness: 10.0}  # 1/s²
   constraints:

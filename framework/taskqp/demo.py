@@ -67,4 +67,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"logs: {out}/seed-*/…/log.parquet (taskqp plot LOG 'contact_observer.r.*')")
     if video and Path(video).is_file():
         print(f"video: {video}")
+    elif video:
+        first = Path(document["runs"][0]["log"]).parent / "robot.log"
+        reason = [line for line in first.read_text(errors="replace").splitlines() if "not recording" in line]
+        print(f"video: not recorded ({reason[0].split(': ', 1)[-1] if reason else f'see {first}'})")
     return 0

@@ -132,8 +132,9 @@ class ExperimentConfig(_Strict):
             {**p, "seed": p["seed"] + seed} if isinstance(p.get("seed"), int) else p
             for p in (*self.cases[case].plugins, *self.conditions[condition].plugins)
         ]
-        # A robot process just started may take a while to answer on a loaded machine.
-        interface = {"connect_timeout": 60.0, **self.controller.get("interface", {})}
+        # A robot process just started, or rendering video, may take a while to answer on a loaded
+        # machine; a robot process that died ends the run at once anyway (the runner polls it).
+        interface = {"connect_timeout": 60.0, "timeout": 20.0, **self.controller.get("interface", {})}
         interface |= {"endpoint": endpoint, "truth": True}
         data = {**self.controller, "plugins": plugins, "interface": interface, "duration": self.duration}
         return validate(ControllerConfig, data, file=self.file, prefix=("controller",))

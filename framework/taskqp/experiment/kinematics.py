@@ -3,13 +3,20 @@ scripted point and direction: the true external joint torque τ_ext = Jᵀf and 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from taskqp.experiment.metrics import TRUTH, Columns, PushSpec, summed, windows
-from taskqp.robot.model import RobotModel
+from taskqp.robot.model import RobotModel, load_robot
+
+
+@functools.cache
+def robot_model(name: str) -> RobotModel:
+    """The controller's robot model, loaded once per process (every run of an experiment needs it)."""
+    return load_robot(name)
 
 
 def push_kinematics(

@@ -105,8 +105,7 @@ def read_log(path: Path) -> dict[str, np.ndarray]:
 
 def measure(exp: ExperimentConfig, log: dict[str, np.ndarray], scenario: Scenario) -> dict[str, float]:
     """Every metric of one run (NaN where it does not apply)."""
-    from taskqp.experiment.kinematics import push_kinematics
-    from taskqp.robot.model import load_robot
+    from taskqp.experiment.kinematics import push_kinematics, robot_model
 
     m = exp.metrics
     settings = Settings(exp.monitored, exp.observer, m.warmup, m.late, m.settle, m.torque_floor)
@@ -123,8 +122,7 @@ def measure(exp: ExperimentConfig, log: dict[str, np.ndarray], scenario: Scenari
         for touch in sorted(scenario.touches, key=lambda touch: touch.onset)
     ]
     if pushes:
-        robot = load_robot(exp.controller["robot"])
-        torque, travel = push_kinematics(robot, log, pushes, exp.monitored)
+        torque, travel = push_kinematics(robot_model(exp.controller["robot"]), log, pushes, exp.monitored)
         metrics.update(push_metrics(log, settings, pushes, torque, travel))
     return metrics
 
