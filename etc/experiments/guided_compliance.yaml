@@ -5,7 +5,7 @@
 # (uniform on the sphere). Conditions: compliance with the dwell-and-blend release, compliance switching
 # straight back (the paper's abrupt release), and the stiff arm (observer on, no compliance).
 description: guided by touch — random set-points, scripted pushes, compliance against a stiff arm
-duration: 60.0  # s per run
+duration: 40.0  # s per run
 controller:
   robot: pepper
   timestep: 0.012

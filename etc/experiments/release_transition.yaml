@@ -3,7 +3,7 @@
 # switches straight back to the generator's reference (the paper's behaviour) or keeps its last target
 # for a dwell, then blends back. Measured: peak q̈_d, step-to-step jump of q̈_d and peak q̇_d at release.
 description: release after contact — dwell and blend against an abrupt switch back, on a held posture
-duration: 40.0  # s per run
+duration: 30.0  # s per run
 controller:
   robot: pepper
   timestep: 0.012

@@ -1,4 +1,4 @@
-"""Regenerate docs/experiments.md: run both shipped experiments, write their tables, the checks
+"""Regenerate docs/experiments.md: run the shipped experiments, write their tables, the checks
 against the targets of the issue, and the figures (copied to docs/figures/experiments/).
 
     python -m taskqp.experiment.docs [--seeds 5] [--out out/experiments] [--docs docs]
@@ -45,7 +45,7 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
                 f"{', '.join(f'{r:.1f}×' for r in ratios)} (target ≥ 3×); "
                 f"detections before the first contact, all targets: {early:.1f} per run"
             )
-    else:
+    elif name == "guided_compliance":
         (case,) = [c.name for c in exp.cases]
         stiff = next((c.name for c in exp.conditions if "stiff" in c.name), None)
         for condition in with_observer:
@@ -140,11 +140,11 @@ def main(argv: list[str] | None = None) -> int:
     target = docs / "figures" / "experiments"
     target.mkdir(parents=True, exist_ok=True)
     sections, wall = [], 0.0
-    for name in ("stop_on_contact", "guided_compliance"):
+    for name in ("stop_on_contact", "guided_compliance", "release_transition"):
         exp = ExperimentConfig.load(resolve(name))
         if args.duration:
             exp = exp.model_copy(update={"duration": args.duration})
-        seeds = args.seeds if name == "guided_compliance" else 1  # exp. 1 is one deterministic run per target
+        seeds = 1 if name == "stop_on_contact" else args.seeds  # exp. 1: one run per target
         document = run_and_report(exp, seeds, out / name)
         if document is None:
             return 130
@@ -155,7 +155,11 @@ def main(argv: list[str] | None = None) -> int:
             shutil.copyfile(figure, copy)
             images.append(str(copy.relative_to(docs)))
         sections.append(section(name, exp, document, images, seeds))
-    text = HEADER.replace("{minutes}", f"{math.ceil(wall / 60)}") + "\n" + "\n".join(sections)
+    from taskqp.registry import registry
+
+    entry = registry("plugins").entry("contact_observer")
+    provenance = f"\nThe `contact_observer` plugin of these runs: `{entry.target}` from `{entry.provider}`.\n"
+    text = HEADER.replace("{minutes}", f"{math.ceil(wall / 60)}") + provenance + "\n" + "\n".join(sections)
     (docs / "experiments.md").write_text(text)
     print(f"wrote {docs / 'experiments.md'}", file=sys.stderr)
     return 0
