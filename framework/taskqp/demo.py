@@ -15,6 +15,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+# Re-exported: other commands start the simulated robot the same way (taskqp observer collect).
+from taskqp.experiment.child import start_robot_process, stop_robot_process
+
+__all__ = ["add_command", "run", "start_robot_process", "stop_robot_process"]
+
 DEFAULT_DURATION = {"guided_compliance": 30.0}  # s per run; others: the experiment's own
 
 

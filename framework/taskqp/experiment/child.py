@@ -5,19 +5,17 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-from pathlib import Path
-from typing import IO
+from typing import Any
 
 
 def start_robot_process(
-    port: int, scenario: Path, seed: int, record: str | None = None, output: IO[bytes] | None = None
+    port: int, seed: int, *args: str, new_session: bool = True, **popen: Any
 ) -> subprocess.Popen[bytes]:
-    """In its own process group (a terminal's Ctrl+C reaches us, not it); ``output``: its stdout/stderr."""
+    """``taskqp sim pepper --lockstep --port PORT --seed SEED *args``, by default in its own process
+    group (a terminal's Ctrl+C reaches us, not it); ``popen``: more ``subprocess.Popen`` arguments."""
     command = [sys.executable, "-m", "taskqp.cli", "sim", "pepper", "--lockstep", "--port", str(port)]
-    command += ["--seed", str(seed), "--scenario", str(scenario)]
-    if record:
-        command += ["--record", record]
-    return subprocess.Popen(command, start_new_session=True, stdout=output, stderr=output)
+    command += ["--seed", str(seed), *args]
+    return subprocess.Popen(command, start_new_session=new_session, **popen)
 
 
 def stop_robot_process(process: subprocess.Popen[bytes], grace: float = 5.0) -> None:

@@ -77,7 +77,10 @@ def execute(
     port = free_loopback_port()
     config = exp.controller_config(run.case, run.condition, run.seed, f"tcp/127.0.0.1:{port}")
     with (run.folder / "robot.log").open("wb") as output:
-        robot = start_robot_process(port, scenario_file, run.seed, record, output)
+        video = ("--record", record) if record else ()
+        robot = start_robot_process(
+            port, run.seed, "--scenario", str(scenario_file), *video, stdout=output, stderr=output
+        )
         try:
             controller = Controller(config, file=exp.file, log_path=str(run.log))
             steps = controller.run(should_stop=lambda: should_stop() or robot.poll() is not None)
