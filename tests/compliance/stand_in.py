@@ -68,6 +68,8 @@ class ScriptedResidual(_Publisher):
 
 
 class RawResidual(_Publisher):
+    """Test-only stand-in for contact_observer's kind raw: r = q_d − q, same step, no latency alignment."""
+
     Config = RawResidualConfig
 
     def __init__(self, config: RawResidualConfig, controller: Controller) -> None:

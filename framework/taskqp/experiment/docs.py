@@ -7,6 +7,7 @@ against the targets of the issue, and the figures (copied to docs/figures/experi
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import shutil
 import sys
@@ -32,17 +33,20 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
     if name == "stop_on_contact":
         for condition in with_observer:
             delays = [_value(document, c.name, condition, "detection_delay_ms.max") for c in exp.cases]
-            ratios = [
-                _value(document, c.name, "observer off", "peak_contact_N")
-                / max(_value(document, c.name, condition, "peak_contact_N"), 1e-9)
+            peaks = [
+                (
+                    _value(document, c.name, "observer off", "peak_contact_N"),
+                    _value(document, c.name, condition, "peak_contact_N"),
+                )
                 for c in exp.cases
             ]
+            ratios = [f"{off / on:.1f}×" if on > 0 else "no contact" for off, on in peaks]
             early = sum(_value(document, c.name, condition, "detections_before_contact") for c in exp.cases)
             lines.append(
                 f"- **{condition}**: worst detection delay per target "
                 f"{', '.join('–' if math.isnan(d) else f'{d:.0f} ms' for d in delays)} (target ≤ 100 ms); "
                 f"peak force observer off ÷ {condition}: "
-                f"{', '.join(f'{r:.1f}×' for r in ratios)} (target ≥ 3×); "
+                f"{', '.join(ratios)} (target ≥ 3×); "
                 f"detections before the first contact, all targets: {early:.1f} per run"
             )
     elif name == "guided_compliance":
@@ -71,7 +75,10 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
 def section(name: str, exp: ExperimentConfig, document: dict[str, Any], images: list[str], seeds: int) -> str:
     conditions = "\n".join(
         f"- *{c.name}*: "
-        + (", ".join(yaml.safe_dump(p, default_flow_style=True).strip() for p in c.plugins) or "—")
+        + (
+            ", ".join(yaml.safe_dump(p, default_flow_style=True, width=1000).strip() for p in c.plugins)
+            or "—"
+        )
         for c in exp.conditions
     )
     pictures = "\n\n".join(f"![{Path(i).stem}]({i})" for i in images)
@@ -135,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="out/experiments")
     parser.add_argument("--docs", default="docs")
     parser.add_argument("--duration", type=float, help="override every experiment's run duration (s)")
+    parser.add_argument(
+        "--reuse", action="store_true", help="rewrite the page from OUT's metrics.json, no runs"
+    )
     args = parser.parse_args(argv)
     docs, out = Path(args.docs), Path(args.out)
     target = docs / "figures" / "experiments"
@@ -145,7 +155,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.duration:
             exp = exp.model_copy(update={"duration": args.duration})
         seeds = 1 if name == "stop_on_contact" else args.seeds  # exp. 1: one run per target
-        document = run_and_report(exp, seeds, out / name)
+        saved = out / name / "metrics.json"
+        document = json.loads(saved.read_text()) if args.reuse else run_and_report(exp, seeds, out / name)
         if document is None:
             return 130
         wall += document["wall_s"]
@@ -158,7 +169,9 @@ def main(argv: list[str] | None = None) -> int:
     from taskqp.registry import registry
 
     entry = registry("plugins").entry("contact_observer")
-    provenance = f"\nThe `contact_observer` plugin of these runs: `{entry.target}` from `{entry.provider}`.\n"
+    about = (entry.load().__doc__ or "").strip().splitlines()
+    provenance = f"\nThe `contact_observer` plugin of these runs: `{entry.target}` from `{entry.provider}`"
+    provenance += f" ({about[0]})\n" if about else ".\n"
     text = HEADER.replace("{minutes}", f"{math.ceil(wall / 60)}") + provenance + "\n" + "\n".join(sections)
     (docs / "experiments.md").write_text(text)
     print(f"wrote {docs / 'experiments.md'}", file=sys.stderr)
