@@ -36,7 +36,7 @@ class PostureTask(Task):
             i = robot.joint_index(name, loc=("target", name))
             self.target[i] = value
             self._given[i] = True
-        self.jacobian[:] = np.eye(robot.nv)
+        self._identity = np.eye(robot.nv)
         self.overridden = np.zeros(robot.nv, dtype=bool)  # joints whose reference is overridden
         self._override = np.zeros(robot.nv)  # rad, where overridden
         self._share = np.ones(robot.nv)  # of the override in the tracked target, where overridden
@@ -95,4 +95,4 @@ class PostureTask(Task):
         np.subtract(state.q, self.target, out=self.error)
         if self.overridden.any():
             self.error[:] = state.q - self.tracked()
-        # J = I and J̇q̇ = 0 never change; only the selection may have zeroed columns of J.
+        self.jacobian[:] = self._identity  # J = I (the last update may have masked it); J̇q̇ = 0
