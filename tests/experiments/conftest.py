@@ -1,5 +1,6 @@
 """The raw-threshold observer stand-in, registered as ``contact_observer`` for these tests (in this
-process and in the subprocesses they start) until the real plugin is installed."""
+process and in the subprocesses they start) only while the real plugin is not installed: once it is
+(issue 7's ``taskqp_plugins.observer``), the tests run the shipped experiments with it unchanged."""
 
 from __future__ import annotations
 
@@ -18,6 +19,10 @@ def raw_observer(
     tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
 ) -> Iterator[dict[str, str]]:
     """Yields the environment for subprocesses that must see it."""
+    registry.cache_clear()
+    if "contact_observer" in registry("plugins"):
+        yield dict(os.environ)
+        return
     root = install_raw_observer(tmp_path_factory.mktemp("stand_in"))
     monkeypatch.syspath_prepend(str(root))
     registry.cache_clear()
