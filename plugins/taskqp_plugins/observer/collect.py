@@ -312,7 +312,7 @@ class Worker:
         self.scenario: CollectScenario = SCENARIOS[plan.scenario]
 
     def run(self) -> dict[str, Any]:
-        from taskqp.demo import start_robot_process, stop_robot_process
+        from taskqp.experiment.child import start_robot_process, stop_robot_process
         from taskqp.zenoh_config import free_loopback_port
 
         plan = self.plan
