@@ -1,0 +1,285 @@
+"""Model families of ε_exp and the model directory (``model_card.json`` + XGBoost native files).
+
+Families (``kind``), each a fit of ε (rad) on a joint's features x:
+
+* ``raw``: ε_exp = 0, the raw-threshold baseline; needs no file;
+* ``bias``: a constant, the mean free-motion error;
+* ``linear``: least squares b + w·x (the authors' earlier linear model);
+* ``tree``: one regression tree (their RO-MAN 2018 method), grown by XGBoost (one round, η = 1, λ = 0);
+* ``xgboost``: boosted trees (the paper's model, Sec. III-B);
+* ``linear+xgboost``: beyond the paper: least squares first, boosted trees on its residual — the linear
+  part extrapolates to speeds training never saw, the trees (fed history features) model backlash.
+
+A model directory holds one family per card: ``MODELS/model_card.json`` (the family ``train`` was
+asked for first, the paper's by default) and ``MODELS/<kind>/model_card.json`` for the others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import xgboost as xgb
+from pydantic import BaseModel, ConfigDict
+
+from taskqp.errors import ConfigError
+from taskqp.yamlio import validate
+from taskqp_plugins.observer.predict import Forest, JointModels, flatten
+
+CARD = "model_card.json"
+FORMAT = 1
+Kind = Literal["raw", "bias", "linear", "tree", "xgboost", "linear+xgboost"]
+KINDS: tuple[str, ...] = ("raw", "bias", "linear", "tree", "xgboost", "linear+xgboost")
+TREE_KINDS = ("tree", "xgboost", "linear+xgboost")
+LINEAR_KINDS = ("bias", "linear", "linear+xgboost")  # kinds whose card has a "linear" part
+
+
+# -- the card ---------------------------------------------------------------------------------------
+class LinearPart(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    coef: list[float]  # rad per feature unit, in "features" order (empty for "bias")
+    intercept: float  # rad
+
+
+class CVMetrics(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    rmse_deg: float
+    max_deg: float
+    fp_rate: float  # fraction of validation samples with |ε − ε_exp| ≥ δ
+
+
+class JointEntry(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    kind: Kind
+    features: list[str]
+    file: str | None = None  # XGBoost native (UBJSON) file, relative to the card
+    sha256: str | None = None  # of ``file``: a truncated or altered file is refused
+    linear: LinearPart | None = None
+    hyper: dict[str, Any] = {}
+    cv: CVMetrics | None = None
+
+
+class DatasetRef(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    rows: int
+    sha256: str  # of the manifest and the shards' names and sizes, see :func:`dataset_hash`
+
+
+class ModelCard(BaseModel):
+    model_config = ConfigDict(extra="allow")  # analysis summaries ride along
+    format: Literal[1]
+    joints: list[str]
+    arm_joints: list[str]  # order of the vectors the FeatureBuilder is fed
+    dt: float  # s
+    latency_cycles: int
+    delta_deg: float
+    dataset: DatasetRef
+    models: dict[str, JointEntry]
+
+
+# -- fitted models ----------------------------------------------------------------------------------
+@dataclass
+class JointModel:
+    """One joint's fitted ε_exp model."""
+
+    kind: str
+    features: list[str]
+    coef: np.ndarray | None = None  # rad per feature unit
+    intercept: float = 0.0  # rad
+    booster: xgb.Booster | None = None
+    hyper: dict[str, Any] = field(default_factory=dict)
+    cv: dict[str, float] | None = None
+
+    def compiled(self) -> JointModels:
+        return compile_models([self], self.features)
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        """ε_exp (rad) for rows of this model's own features (the runtime's compiled path)."""
+        return self.compiled().predict(X)[:, 0]
+
+
+def compile_models(models: Sequence[JointModel], union: Sequence[str]) -> JointModels:
+    """Every model in one compiled evaluator over the union feature row ``union``."""
+    parts: list[tuple[Sequence[str], np.ndarray | None, float, Forest | None]] = [
+        (m.features, m.coef, m.intercept, flatten(m.booster) if m.booster is not None else None)
+        for m in models
+    ]
+    return JointModels(union, parts)
+
+
+def xgb_params(depth: int, eta: float, nthread: int, seed: int = 0) -> dict[str, Any]:
+    return {
+        "objective": "reg:squarederror",
+        "tree_method": "hist",
+        "max_depth": depth,
+        "eta": eta,
+        "nthread": nthread,
+        "seed": seed,
+    }
+
+
+def fit(
+    kind: str,
+    X: np.ndarray,
+    y: np.ndarray,
+    features: Sequence[str],
+    *,
+    n_estimators: int = 50,
+    eta: float = 0.3,
+    depth: int = 8,
+    nthread: int = 2,
+    linear_features: int | None = None,
+) -> JointModel:
+    """Fit one family on rows X (features in ``features`` order) and targets y (rad).
+
+    ``linear_features``: ``linear+xgboost`` fits its linear part on the first n features only (the
+    instantaneous ones, whose extrapolation to faster motion is the point; bounded history features
+    such as the time since a flip are left to the trees); their coefficients are 0 for the others."""
+    features = list(features)
+    if kind == "raw":
+        return JointModel("raw", [])
+    if kind == "bias":
+        return JointModel("bias", [], np.zeros(0), float(np.mean(y)))
+    coef, intercept = None, 0.0
+    target = y
+    if kind in ("linear", "linear+xgboost"):
+        n = X.shape[1] if linear_features is None or kind == "linear" else linear_features
+        A = np.column_stack([X[:, :n], np.ones(len(X))])
+        sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+        coef, intercept = np.r_[sol[:-1], np.zeros(X.shape[1] - n)], float(sol[-1])
+        if kind == "linear":
+            return JointModel("linear", features, coef, intercept)
+        target = y - A @ sol
+    if kind == "tree":  # one tree, fully weighted, unregularized: a plain regression tree
+        params = xgb_params(depth, 1.0, nthread) | {"lambda": 0.0}
+        rounds = 1
+        hyper: dict[str, Any] = {"max_depth": depth}
+    elif kind in ("xgboost", "linear+xgboost"):
+        params = xgb_params(depth, eta, nthread)
+        rounds = n_estimators
+        hyper = {"n_estimators": n_estimators, "eta": eta, "max_depth": depth}
+        if kind == "linear+xgboost":
+            hyper["linear_features"] = len(features) if linear_features is None else linear_features
+    else:
+        raise ConfigError(f"unknown model kind {kind!r} (known: {', '.join(KINDS)})")
+    booster = xgb.train(params, xgb.QuantileDMatrix(X, target, nthread=nthread), rounds)
+    return JointModel(kind, features, coef, intercept, booster, hyper)
+
+
+# -- the directory ----------------------------------------------------------------------------------
+def card_dir(models_dir: str | Path, kind: str, primary: str) -> Path:
+    """Where the card of ``kind`` lives: the directory itself for the primary family."""
+    return Path(models_dir) if kind == primary else Path(models_dir) / kind
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def save(directory: str | Path, models: dict[str, JointModel], meta: dict[str, Any]) -> Path:
+    """Write the card and the boosters of one family; ``meta`` fills the card's other keys."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    entries: dict[str, Any] = {}
+    for joint, m in models.items():
+        entry: dict[str, Any] = {"kind": m.kind, "features": m.features, "hyper": m.hyper, "cv": m.cv}
+        if m.booster is not None:
+            name = f"{joint}.ubj"
+            m.booster.save_model(str(directory / name))
+            entry |= {"file": name, "sha256": _sha256(directory / name)}
+        if m.kind in LINEAR_KINDS:
+            coef = [] if m.coef is None else [float(c) for c in m.coef]
+            entry["linear"] = {"coef": coef, "intercept": m.intercept}
+        entries[joint] = entry
+    card = {"format": FORMAT, **meta, "models": entries}
+    validate(ModelCard, card, file=str(directory / CARD))  # never write a card we would refuse
+    tmp = directory / f".{CARD}.tmp"
+    tmp.write_text(json.dumps(card, indent=1) + "\n")
+    tmp.replace(directory / CARD)
+    return directory / CARD
+
+
+def read_card(directory: str | Path) -> ModelCard:
+    path = Path(directory) / CARD
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError("no model card (train one with `taskqp observer train`)", file=str(path)) from None
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"not JSON ({exc.msg}, line {exc.lineno})", file=str(path)) from None
+    card = validate(ModelCard, data, file=str(path))
+    for joint, entry in card.models.items():
+        loc = ("models", joint)
+        if entry.kind in TREE_KINDS and entry.file is None:
+            raise ConfigError(f"kind {entry.kind!r} needs a 'file'", file=str(path), loc=loc)
+        if entry.kind in LINEAR_KINDS and entry.linear is None:
+            raise ConfigError(f"kind {entry.kind!r} needs a 'linear' part", file=str(path), loc=loc)
+        if entry.linear is not None and len(entry.linear.coef) != (
+            0 if entry.kind == "bias" else len(entry.features)
+        ):
+            raise ConfigError(
+                f"{len(entry.linear.coef)} coefficients for {len(entry.features)} features",
+                file=str(path),
+                loc=(*loc, "linear", "coef"),
+            )
+    missing = [j for j in card.joints if j not in card.models]
+    if missing:
+        raise ConfigError(f"no model for joints {missing}", file=str(path), loc=("models",))
+    return card
+
+
+def load(directory: str | Path) -> tuple[ModelCard, dict[str, JointModel]]:
+    """The card and its fitted models; any unreadable, altered or mismatched file is a ConfigError."""
+    directory = Path(directory)
+    card = read_card(directory)
+    out: dict[str, JointModel] = {}
+    for joint in card.joints:
+        entry = card.models[joint]
+        booster = None
+        if entry.file is not None:
+            path = directory / entry.file
+            where = {"file": str(path)}
+            if not path.is_file():
+                raise ConfigError(f"model file missing (named by {directory / CARD})", **where)
+            if entry.sha256 is not None and _sha256(path) != entry.sha256:
+                raise ConfigError("model file does not match its sha256 in the card (truncated?)", **where)
+            try:
+                booster = xgb.Booster(model_file=str(path))
+            except xgb.core.XGBoostError as exc:
+                reason = str(exc).strip().splitlines()[0][:200]
+                raise ConfigError(f"not a readable XGBoost model: {reason}", **where) from None
+            if booster.num_features() != len(entry.features):
+                raise ConfigError(
+                    f"the model uses {booster.num_features()} features, the card lists {len(entry.features)}",
+                    **where,
+                )
+        lin = entry.linear
+        coef = np.asarray(lin.coef) if lin is not None else None
+        intercept = lin.intercept if lin is not None else 0.0
+        out[joint] = JointModel(
+            entry.kind,
+            list(entry.features),
+            coef,
+            intercept,
+            booster,
+            dict(entry.hyper),
+            entry.cv.model_dump() if entry.cv is not None else None,
+        )
+    return card, out
+
+
+def families(models_dir: str | Path) -> dict[str, Path]:
+    """kind → card directory, for every family under ``models_dir`` (the primary one first)."""
+    root = Path(models_dir)
+    primary = read_card(root)
+    kinds: dict[str, Path] = {primary.models[primary.joints[0]].kind: root}
+    for sub in sorted(root.iterdir()):
+        if (sub / CARD).is_file():
+            card = read_card(sub)
+            kinds.setdefault(card.models[card.joints[0]].kind, sub)
+    return kinds

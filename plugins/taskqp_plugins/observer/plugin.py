@@ -1,0 +1,193 @@
+"""``contact_observer``: the paper's contact observer inside the control loop (Sec. III, Algorithm 1).
+
+Each step, after τ_d is computed (``after``), the plugin feeds what the controller has — q_d, q̇_d, q̈_d,
+τ_d of the arm joints — to the one :class:`FeatureBuilder`, predicts ε_exp for that command with the
+compiled models (:mod:`.predict`), and keeps it until the encoder reading that answers the command
+arrives, ``offset`` = latency + 1 cycles later. Then ε = q_d − q, r = ε − ε_exp, and contact is
+|r| ≥ δ per joint. Direction is sign(r) (a push that raises q makes r negative), intensity |r|.
+
+With ``median_window`` W > 1 the flag (and the published r) use the median of the last W residuals:
+it rejects isolated spikes but delays a step response by about W/2 cycles (W = 50, the authors' later
+code, costs ~300 ms at 12 ms).
+
+``kind: raw`` is the raw-threshold baseline (ε_exp = 0) and needs no model directory.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field
+
+from taskqp.controller import Controller
+from taskqp.errors import ConfigError
+from taskqp.plugin import Plugin, PluginConfig
+from taskqp_plugins.observer import models
+from taskqp_plugins.observer.features import FeatureBuilder, measurement_offset
+from taskqp_plugins.observer.models import Kind
+from taskqp_plugins.observer.predict import JointModels
+
+PAPER_JOINTS = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]
+KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta")
+
+
+class ContactObserverConfig(PluginConfig):
+    kind: Kind = "xgboost"  # model family; raw: ε_exp = 0, no models needed
+    models: str | None = None  # model directory written by `taskqp observer train`
+    joints: list[str] | None = None  # monitored joints (default: the card's; raw: the paper's four)
+    features: dict[str, list[str]] | None = None  # expected features per joint: the card must match
+    delta_deg: Annotated[float, Field(gt=0)] = 2.5  # deg, contact threshold |r| ≥ δ
+    median_window: Annotated[int, Field(ge=1, le=500)] = 1  # samples; 1 = no filter
+    latency_cycles: Annotated[int, Field(ge=0)] | None = None  # default: the card's; raw: 1
+
+
+class ContactObserver(Plugin):
+    """Publishes ``contact_observer.*`` in the datastore and ``<name>.r.J`` etc. in the log."""
+
+    Config = ContactObserverConfig
+
+    def __init__(self, config: ContactObserverConfig, controller: Controller) -> None:
+        super().__init__(config, controller)
+        self.cfg = config
+        robot = controller.robot
+        if config.kind == "raw":
+            self.joints = list(config.joints or PAPER_JOINTS)
+            latency = 1 if config.latency_cycles is None else config.latency_cycles
+            self.builder: FeatureBuilder | None = None
+            self.compiled: JointModels | None = None
+            arm: list[str] = []
+        else:
+            self.joints, latency, arm = self._load(config, controller)
+        self.offset = measurement_offset(latency)
+        self._mon = np.array(
+            [robot.joint_index(j, loc=("joints", i)) for i, j in enumerate(self.joints)], int
+        )
+        self._arm = np.array([robot.joint_index(j, loc=("models",)) for j in arm], int)
+        n = len(self.joints)
+        self.delta = float(np.radians(config.delta_deg))
+        # Ring buffers over the last `offset` commands: q_d and ε_exp of the command each reading answers.
+        self._qd_hist = np.zeros((self.offset, n))
+        self._exp_hist = np.zeros((self.offset, n))
+        self._r_hist = np.zeros((config.median_window, n))
+        self.residual = np.zeros(n)  # rad, after the median filter
+        self.eps = np.zeros(n)  # rad
+        self.eps_expected = np.zeros(n)  # rad
+        self.contact = np.zeros(n, dtype=bool)
+        store = controller.datastore
+        prefix = "contact_observer"
+        store.make(f"{prefix}.joints", tuple(self.joints))
+        store.make(f"{prefix}.residual", self.residual)
+        store.make(f"{prefix}.eps", self.eps)
+        store.make(f"{prefix}.eps_expected", self.eps_expected)
+        store.make(f"{prefix}.contact", self.contact)
+        store.make(f"{prefix}.delta", self.delta)
+        self._count = 0
+
+    def _load(
+        self, config: ContactObserverConfig, controller: Controller
+    ) -> tuple[list[str], int, list[str]]:
+        if config.models is None:
+            raise ConfigError(
+                f"kind {config.kind!r} needs 'models' (a directory from `taskqp observer train`)",
+                loc=("models",),
+            )
+        root = Path(config.models)
+        try:
+            found = models.families(root)
+        except ConfigError as exc:
+            raise ConfigError(str(exc), loc=("models",)) from None
+        if config.kind not in found:
+            raise ConfigError(
+                f"{root} has no {config.kind!r} models (has: {', '.join(found)})", loc=("kind",)
+            )
+        directory = found[config.kind]
+        try:
+            card, fitted = models.load(directory)
+        except ConfigError as exc:
+            raise ConfigError(str(exc), loc=("models",)) from None
+        where = directory / models.CARD
+        joints = list(config.joints or card.joints)
+        missing = [j for j in joints if j not in fitted]
+        if missing:
+            raise ConfigError(f"{where} has no model for {missing} (has: {card.joints})", loc=("joints",))
+        if abs(card.dt - controller.dt) > 1e-9:
+            raise ConfigError(
+                f"{where}: trained at dt = {card.dt} s, the controller runs at {controller.dt} s",
+                loc=("models",),
+            )
+        if config.latency_cycles is not None and config.latency_cycles != card.latency_cycles:
+            raise ConfigError(
+                f"{where}: trained with latency {card.latency_cycles} cycles, "
+                f"configured {config.latency_cycles}",
+                loc=("latency_cycles",),
+            )
+        for j in joints:
+            expected = (config.features or {}).get(j)
+            if expected is not None and expected != fitted[j].features:
+                raise ConfigError(
+                    f"{where}: the {j} model uses features {fitted[j].features}, the configuration "
+                    f"expects {expected}",
+                    loc=("features", j),
+                )
+            if fitted[j].kind != config.kind:
+                raise ConfigError(
+                    f"{where}: the {j} model is {fitted[j].kind!r}, not {config.kind!r}", loc=("kind",)
+                )
+        unknown = [a for a in card.arm_joints if a not in controller.robot.joint_names]
+        if unknown:
+            raise ConfigError(
+                f"{where}: features use joints {unknown} the robot does not have", loc=("models",)
+            )
+        union = list(dict.fromkeys(n for j in joints for n in fitted[j].features))
+        try:
+            self.builder = FeatureBuilder(
+                union, card.arm_joints, card.dt, measurement_offset=measurement_offset(card.latency_cycles)
+            )
+        except ValueError as exc:
+            raise ConfigError(f"{where}: {exc}", loc=("models",)) from None
+        self.compiled = models.compile_models([fitted[j] for j in joints], union)
+        self.compiled.predict_row(np.zeros(len(union)))  # compile (or load the cache) now, not in the loop
+        return joints, card.latency_cycles, list(card.arm_joints)
+
+    def reset(self, ctrl: Controller) -> None:
+        self._count = 0
+        if self.builder is not None:
+            self.builder.reset()
+        for a in (self._qd_hist, self._exp_hist, self._r_hist, self.residual, self.eps, self.eps_expected):
+            a[:] = 0.0
+        self.contact[:] = False
+
+    def after(self, ctrl: Controller) -> None:
+        k, slot = self._count, self._count % self.offset
+        if self.builder is not None and self.compiled is not None:
+            a = self._arm
+            row = self.builder.push(
+                ctrl.q_d[a], ctrl.qdot_d[a], ctrl.qddot_d[a], ctrl.tau_d[a], ctrl.q_measured[a]
+            )
+            expected: np.ndarray | float = self.compiled.predict_row(row)
+        else:
+            expected = 0.0
+        if k >= self.offset:  # the reading just read answers the command of step k − offset (this slot)
+            self.eps[:] = self._qd_hist[slot] - ctrl.q_measured[self._mon]
+            self.eps_expected[:] = self._exp_hist[slot]
+            r = self.eps - self.eps_expected
+            w = self.cfg.median_window
+            if w > 1:
+                self._r_hist[(k - self.offset) % w] = r
+                r = np.median(self._r_hist[: min(k - self.offset + 1, w)], axis=0)
+            self.residual[:] = r
+            np.greater_equal(np.abs(r), self.delta, out=self.contact)
+        self._qd_hist[slot] = ctrl.q_d[self._mon]
+        self._exp_hist[slot] = expected
+        self._count += 1
+
+    def log_values(self) -> dict[str, float]:
+        out: dict[str, float] = {}
+        for i, j in enumerate(self.joints):
+            out[f"r.{j}"] = float(self.residual[i])
+            out[f"eps.{j}"] = float(self.eps[i])
+            out[f"eps_exp.{j}"] = float(self.eps_expected[i])
+            out[f"contact.{j}"] = float(self.contact[i])
+        return out

@@ -1,0 +1,413 @@
+"""``taskqp observer train DIR --out MODELS``: the paper's Sec. III-B analysis, per monitored joint.
+
+1. variable importance (gain) of a boosted model on every candidate (Fig. 1);
+2. 4-fold cross-validated RMSE and MAX as the most important features are added one by one; the count
+   is the smallest whose mean MAX is within 5 % of the best (the paper's reading of Fig. 2);
+3. the ensemble size N × learning rate η grid (Fig. 3): the smallest N within 0.02° of the best RMSE;
+4. the maximum depth sweep with training/validation RMSE, MAX and false-positive rate at δ (Fig. 4): the
+   depth with the fewest validation false positives (ties: smaller MAX, then shallower).
+
+Folds are contiguous groups of episodes, not shuffled rows: neighbouring 12 ms samples are nearly
+equal, and shuffling would validate on the training set's own neighbours. The search may run on every
+s-th row (``--search-rows``, said in the output and the card); the final models use every row.
+``--paper-defaults`` skips the search: the 6 most important features, N = 50, η = 0.3, depth 8.
+
+Besides the paper's model every baseline family is fitted on the same features (``linear``, ``tree``,
+``bias``), and the beyond-the-paper ``linear+xgboost`` on those plus the joint's history features.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xgboost as xgb
+
+from taskqp.errors import ConfigError
+from taskqp_plugins.observer import dataset, models
+from taskqp_plugins.observer.features import (
+    HISTORY_KINDS,
+    INSTANT_KINDS,
+    candidate_names,
+    feature_matrix,
+    measurement_offset,
+)
+
+PAPER_FEATURES, PAPER_N, PAPER_ETA, PAPER_DEPTH = 6, 50, 0.3, 8  # Sec. III-B's choices
+FOLDS = 4
+ETAS = (0.05, 0.1, 0.3, 0.5)
+MAX_N = 200
+N_GRID = (10, 25, 50, 100, 150, 200)
+DEPTHS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 12)
+TREE_DEPTHS = (6, 8, 10, 12, 14)
+RMSE_TOL_DEG = 0.02  # the paper's "difference < 0.02°" between grid points
+MAX_TOL = 0.05  # relative: a feature count whose MAX is within 5 % of the best is as good
+# History kinds the beyond-paper model adds for its own joint (eps_lag would learn the contact itself).
+HISTORY = tuple(k for k in HISTORY_KINDS if k != "eps_lag")
+FAMILIES = ("xgboost", "linear+xgboost", "linear", "tree", "bias")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("data", metavar="DIR", help="dataset written by `taskqp observer collect`")
+    parser.add_argument("--out", required=True, metavar="MODELS", help="model directory to write")
+    parser.add_argument(
+        "--paper-defaults", action="store_true", help="6 features, N=50, η=0.3, depth 8; no search"
+    )
+    parser.add_argument("--joints", nargs="+", help="monitored joints (default: the dataset's)")
+    parser.add_argument("--delta", type=float, default=2.5, help="deg, threshold of the FP rate")
+    parser.add_argument("--max-features", type=int, default=12, help="largest feature count tried")
+    parser.add_argument(
+        "--search-rows", type=int, default=60_000, help="rows the search uses (every s-th row)"
+    )
+    parser.add_argument(
+        "--families", nargs="+", default=list(FAMILIES), choices=FAMILIES, help="model families to fit"
+    )
+    parser.add_argument("--nthread", type=int, default=2, help="XGBoost threads")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+
+
+# -- cross-validation ------------------------------------------------------------------------------
+def folds(episode: np.ndarray, k: int = FOLDS) -> np.ndarray:
+    """Fold id per row: whole episodes, contiguous, balanced by rows (row blocks if too few episodes)."""
+    n = len(episode)
+    starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
+    if len(starts) < k:
+        return np.minimum(np.arange(n) * k // max(n, 1), k - 1)
+    bounds = np.r_[starts, n]
+    sizes = np.diff(bounds)
+    fold_of_episode = np.minimum(np.cumsum(sizes) - sizes / 2, n - 1) * k // n
+    return np.repeat(fold_of_episode.astype(int), sizes)
+
+
+def error_stats(residual: np.ndarray, delta: float) -> dict[str, float]:
+    """RMSE, MAX (deg) and the false-positive rate |residual| ≥ δ (δ in rad) of free-motion residuals."""
+    a = np.abs(residual)
+    return {
+        "rmse_deg": float(np.degrees(np.sqrt(np.mean(residual**2)))),
+        "max_deg": float(np.degrees(a.max())) if len(a) else 0.0,
+        "fp_rate": float(np.mean(a >= delta)) if len(a) else 0.0,
+    }
+
+
+@dataclass
+class Split:
+    X: np.ndarray
+    y: np.ndarray
+    fold: np.ndarray
+
+    def pairs(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        return [(self.fold != f, self.fold == f) for f in range(FOLDS)]
+
+
+def cv_fit(
+    split: Split, cols: Sequence[int], kind: str, names: Sequence[str], delta: float, **hyper: Any
+) -> dict[str, float]:
+    """Mean over folds of train/validation RMSE, MAX and validation FP rate for one configuration."""
+    rows: list[dict[str, float]] = []
+    for tr, va in split.pairs():
+        X = split.X[:, cols]
+        m = models.fit(kind, X[tr], split.y[tr], [names[c] for c in cols], **hyper)
+        val = error_stats(split.y[va] - m.predict(X[va]), delta)
+        train = error_stats(split.y[tr] - m.predict(X[tr]), delta)
+        rows.append(val | {f"train_{k}": v for k, v in train.items()})
+    return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+
+
+def importance(X: np.ndarray, y: np.ndarray, names: Sequence[str], nthread: int) -> dict[str, float]:
+    """Relative gain importance (sums to 1) of a paper-sized boosted model on every candidate."""
+    params = models.xgb_params(PAPER_DEPTH, PAPER_ETA, nthread)
+    booster = xgb.train(
+        params, xgb.QuantileDMatrix(X, y, feature_names=list(names), nthread=nthread), PAPER_N
+    )
+    gain = {k: float(np.sum(v)) for k, v in booster.get_score(importance_type="total_gain").items()}
+    total = sum(gain.values()) or 1.0
+    return {n: gain.get(n, 0.0) / total for n in names}
+
+
+def grid_curves(split: Split, cols: Sequence[int], nthread: int) -> dict[float, np.ndarray]:
+    """η → mean validation RMSE (deg) after each of MAX_N rounds (one training per fold and η)."""
+    out: dict[float, np.ndarray] = {}
+    for eta in ETAS:
+        curves = []
+        for tr, va in split.pairs():
+            dtr = xgb.QuantileDMatrix(split.X[tr][:, cols], split.y[tr], nthread=nthread)
+            dva = xgb.QuantileDMatrix(split.X[va][:, cols], split.y[va], ref=dtr, nthread=nthread)
+            result: dict[str, Any] = {}
+            params = models.xgb_params(PAPER_DEPTH, eta, nthread) | {"eval_metric": "rmse"}
+            xgb.train(params, dtr, MAX_N, evals=[(dva, "val")], evals_result=result, verbose_eval=False)
+            curves.append(np.asarray(result["val"]["rmse"]))
+        out[eta] = np.degrees(np.mean(curves, axis=0))
+    return out
+
+
+def choose_count(maxes: Sequence[float]) -> int:
+    best = min(maxes)
+    return next(i + 1 for i, m in enumerate(maxes) if m <= best * (1 + MAX_TOL))
+
+
+def choose_grid(curves: dict[float, np.ndarray]) -> tuple[int, float]:
+    best = min(float(c[n - 1]) for c in curves.values() for n in N_GRID)
+    for n in N_GRID:
+        eta, rmse = min(((e, float(c[n - 1])) for e, c in curves.items()), key=lambda p: p[1])
+        if rmse <= best + RMSE_TOL_DEG:
+            return n, eta
+    raise AssertionError("unreachable: the best grid point is within tolerance of itself")
+
+
+def choose_depth(sweep: dict[int, dict[str, float]]) -> int:
+    return min(sweep, key=lambda d: (sweep[d]["fp_rate"], sweep[d]["max_deg"], d))
+
+
+# -- figures ---------------------------------------------------------------------------------------
+def _figures(out: Path, joint: str, analysis: dict[str, Any], delta_deg: float) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths: list[Path] = []
+    out.mkdir(parents=True, exist_ok=True)
+
+    imp = analysis["importance"]
+    names = sorted(imp, key=lambda n: imp[n], reverse=True)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.bar(range(len(names)), [100 * imp[n] for n in names])
+    ax.set_xticks(range(len(names)), names, rotation=70, ha="right", fontsize=7)
+    ax.set_ylabel("relative gain importance (%)")
+    ax.set_title(f"{joint}: variable importance (Fig. 1)")
+    paths.append(_save(fig, out / f"{joint}-importance.png"))
+
+    if "feature_count" in analysis:
+        fc = analysis["feature_count"]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.plot(fc["count"], fc["rmse_deg"], "o-", label="mean CV RMSE")
+        ax.plot(fc["count"], fc["max_deg"], "s-", label="mean CV MAX")
+        ax.axvline(fc["chosen"], color="r", ls="--", label=f"chosen: {fc['chosen']}")
+        ax.set_xlabel("most important features used")
+        ax.set_ylabel("validation error (deg)")
+        ax.set_yscale("log")
+        ax.legend()
+        ax.set_title(f"{joint}: feature count (Fig. 2)")
+        paths.append(_save(fig, out / f"{joint}-features.png"))
+
+    if "grid" in analysis:
+        g = analysis["grid"]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for eta, curve in g["rmse_deg"].items():
+            ax.plot(range(1, len(curve) + 1), curve, label=f"η = {eta}")
+        ax.axvline(g["chosen"]["n_estimators"], color="r", ls="--", label="chosen")
+        ax.set_xlabel("ensemble size N")
+        ax.set_ylabel("mean CV RMSE (deg)")
+        ax.set_ylim(top=min(ax.get_ylim()[1], 2 * min(min(c) for c in g["rmse_deg"].values())))
+        ax.legend()
+        ax.set_title(f"{joint}: N × η (Fig. 3)")
+        paths.append(_save(fig, out / f"{joint}-grid.png"))
+
+    if "depth" in analysis:
+        d = analysis["depth"]
+        depths = [int(k) for k in d["sweep"]]
+        rows = list(d["sweep"].values())
+        fig, (top, bottom) = plt.subplots(2, 1, figsize=(6, 6), sharex=True)
+        top.plot(depths, [100 * r["fp_rate"] for r in rows], "o-")
+        top.axhline(0.1, color="r", ls="--", label="0.1 %")
+        top.set_ylabel(f"validation FP at {delta_deg}° (%)")
+        top.legend()
+        for key, style in (("rmse_deg", "o-"), ("max_deg", "s-")):
+            bottom.plot(depths, [r[key] for r in rows], style, label=f"validation {key[:-4].upper()}")
+            bottom.plot(
+                depths,
+                [r[f"train_{key}"] for r in rows],
+                style + "-",
+                alpha=0.6,
+                label=f"train {key[:-4].upper()}",
+            )
+        bottom.axvline(d["chosen"], color="r", ls="--")
+        bottom.set_yscale("log")
+        bottom.set_xlabel("maximum tree depth")
+        bottom.set_ylabel("error (deg)")
+        bottom.legend(fontsize=7)
+        top.set_title(f"{joint}: depth (Fig. 4)")
+        paths.append(_save(fig, out / f"{joint}-depth.png"))
+    return paths
+
+
+def _save(fig: Any, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# -- the command -----------------------------------------------------------------------------------
+def dataset_hash(directory: Path, manifest: dict[str, Any]) -> str:
+    """sha256 of the manifest and every shard's bytes: names the exact data a model was trained on."""
+    h = hashlib.sha256((directory / dataset.MANIFEST).read_bytes())
+    for shard in manifest["shards"]:
+        h.update((directory / shard["file"]).read_bytes())
+    return h.hexdigest()
+
+
+def _log(msg: str) -> None:
+    print(f"taskqp observer train: {msg}", flush=True)
+
+
+def train_joint(
+    joint: str,
+    X: np.ndarray,
+    y: np.ndarray,
+    episode: np.ndarray,
+    names: list[str],
+    args: argparse.Namespace,
+) -> tuple[dict[str, models.JointModel], dict[str, Any]]:
+    """Every requested family for one joint, and the analysis behind the paper's model."""
+    delta = math.radians(args.delta)
+    paper_cols = [i for i, n in enumerate(names) if n.rpartition(".")[2] in INSTANT_KINDS]
+    stride = max(1, math.ceil(len(y) / args.search_rows))
+    sub = slice(None, None, stride)
+    split = Split(X[sub], y[sub], folds(episode)[sub])
+    nthread = args.nthread
+    analysis: dict[str, Any] = {"search_rows": len(split.y), "search_stride": stride}
+
+    imp = importance(split.X[:, paper_cols], split.y, [names[c] for c in paper_cols], nthread)
+    analysis["importance"] = imp
+    ranked = sorted(paper_cols, key=lambda c: imp[names[c]], reverse=True)
+    if args.paper_defaults:
+        count, n_est, eta, depth = PAPER_FEATURES, PAPER_N, PAPER_ETA, PAPER_DEPTH
+    else:
+        counts = list(range(1, min(args.max_features, len(ranked)) + 1))
+        per_count = [
+            cv_fit(split, ranked[:k], "xgboost", names, delta, nthread=nthread, **_paper_hyper())
+            for k in counts
+        ]
+        count = choose_count([r["max_deg"] for r in per_count])
+        analysis["feature_count"] = {
+            "count": counts,
+            "rmse_deg": [r["rmse_deg"] for r in per_count],
+            "max_deg": [r["max_deg"] for r in per_count],
+            "fp_rate": [r["fp_rate"] for r in per_count],
+            "chosen": count,
+        }
+        curves = grid_curves(split, ranked[:count], nthread)
+        n_est, eta = choose_grid(curves)
+        analysis["grid"] = {
+            "rmse_deg": {str(e): [float(v) for v in c] for e, c in curves.items()},
+            "chosen": {"n_estimators": n_est, "eta": eta},
+        }
+        sweep = {
+            d: cv_fit(
+                split,
+                ranked[:count],
+                "xgboost",
+                names,
+                delta,
+                n_estimators=n_est,
+                eta=eta,
+                depth=d,
+                nthread=nthread,
+            )
+            for d in DEPTHS
+        }
+        depth = choose_depth(sweep)
+        analysis["depth"] = {"sweep": {str(d): r for d, r in sweep.items()}, "chosen": depth}
+    cols = ranked[: int(count)]
+    own = [names.index(f"{joint}.{k}") for k in HISTORY]
+    family_cols = {"xgboost": cols, "linear": cols, "tree": cols, "bias": cols, "linear+xgboost": cols + own}
+    hyper = {"n_estimators": n_est, "eta": eta, "depth": depth, "nthread": nthread}
+    fitted: dict[str, models.JointModel] = {}
+    for kind in args.families:
+        fc = family_cols[kind]
+        kind_hyper: dict[str, Any] = dict(hyper)
+        if kind == "linear+xgboost":
+            kind_hyper["linear_features"] = len(cols)
+        if kind == "tree":
+            if args.paper_defaults:
+                kind_hyper["depth"] = 10
+            else:
+                tree_sweep = {
+                    d: cv_fit(split, fc, "tree", names, delta, depth=d, nthread=nthread) for d in TREE_DEPTHS
+                }
+                kind_hyper["depth"] = min(tree_sweep, key=lambda d: tree_sweep[d]["rmse_deg"])
+                analysis["tree_depth"] = {
+                    "sweep": {str(d): r for d, r in tree_sweep.items()},
+                    "chosen": kind_hyper["depth"],
+                }
+        if kind == "xgboost" and "depth" in analysis:
+            cv = analysis["depth"]["sweep"][str(depth)]
+        else:
+            cv = cv_fit(split, fc, kind, names, delta, **kind_hyper)
+        model = models.fit(kind, X[:, fc], y, [names[c] for c in fc], **kind_hyper)
+        model.cv = {k: v for k, v in cv.items() if not k.startswith("train_")}
+        fitted[kind] = model
+    return fitted, analysis
+
+
+def _paper_hyper() -> dict[str, Any]:
+    return {"n_estimators": PAPER_N, "eta": PAPER_ETA, "depth": PAPER_DEPTH}
+
+
+def run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    data_dir, out = Path(args.data), Path(args.out)
+    table, manifest = dataset.read_dataset(data_dir)
+    joints = list(args.joints or manifest["joints"])
+    arm = list(manifest["arm_joints"])
+    unknown = [j for j in joints if j not in arm]
+    if unknown:
+        raise ConfigError(f"--joints {unknown} are not arm joints of {data_dir} ({', '.join(arm)})")
+    if (out / models.CARD).exists():
+        raise ConfigError(f"{out / models.CARD} exists: choose an empty --out directory")
+    dt, latency = float(manifest["dt"]), int(manifest["latency_cycles"])
+    names = candidate_names(arm, INSTANT_KINDS) + [f"{j}.{k}" for j in joints for k in HISTORY]
+    episode = np.asarray(table["episode"])
+    _log(f"{table.num_rows} rows from {data_dir}; features for {len(names)} candidates")
+    X = feature_matrix(table, names, arm, dt, measurement_offset=measurement_offset(latency))
+    t_features = time.perf_counter() - start
+    meta = {
+        "joints": joints,
+        "arm_joints": arm,
+        "dt": dt,
+        "latency_cycles": latency,
+        "delta_deg": args.delta,
+        "dataset": {
+            "rows": table.num_rows,
+            "sha256": dataset_hash(data_dir, manifest),
+            "path": str(data_dir),
+        },
+        "paper_defaults": bool(args.paper_defaults),
+    }
+    per_family: dict[str, dict[str, models.JointModel]] = {k: {} for k in args.families}
+    analyses: dict[str, Any] = {}
+    for joint in joints:
+        t0 = time.perf_counter()
+        y = np.asarray(table[f"eps.{joint}"], dtype=float)
+        fitted, analysis = train_joint(joint, X, y, episode, names, args)
+        for kind, m in fitted.items():
+            per_family[kind][joint] = m
+        analyses[joint] = analysis
+        m0 = fitted[args.families[0]]
+        cv = m0.cv or {}
+        _log(
+            f"{joint}: {len(m0.features)} features, {m0.hyper}; CV RMSE {cv.get('rmse_deg', 0):.3f}°, "
+            f"MAX {cv.get('max_deg', 0):.2f}°, FP@{args.delta}° {100 * cv.get('fp_rate', 0):.3f}% "
+            f"({time.perf_counter() - t0:.1f} s; search on {analysis['search_rows']} rows, every "
+            f"{analysis['search_stride']})"
+        )
+        if not args.no_figures:
+            _figures(out / "figures", joint, analysis, args.delta)
+    elapsed = time.perf_counter() - start
+    timing = {"features_s": round(t_features, 2), "total_s": round(elapsed, 2), "nthread": args.nthread}
+    primary = args.families[0]
+    for kind in args.families:
+        extra = {"analysis": analyses, "timing": timing} if kind == primary else {"timing": timing}
+        models.save(models.card_dir(out, kind, primary), per_family[kind], meta | extra)
+    _log(f"wrote {', '.join(args.families)} models to {out} in {elapsed:.1f} s (features {t_features:.1f} s)")
+    return 0

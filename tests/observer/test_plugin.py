@@ -1,0 +1,154 @@
+"""``contact_observer`` in the real loop (controller ↔ lockstep robot process over Zenoh), and every
+way a model directory can be refused at load."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from taskqp.config import ControllerConfig
+from taskqp.controller import Controller
+from taskqp.errors import ConfigError
+from taskqp.zenoh_config import free_loopback_port
+from taskqp_plugins.observer import models
+from taskqp_plugins.observer.features import feature_matrix
+from tests.observer.pipeline import JOINTS, trained_models
+
+
+def _config(plugin: dict[str, Any], interface: dict[str, Any] | None = None) -> ControllerConfig:
+    return ControllerConfig.model_validate(
+        {
+            "robot": "pepper",
+            "timestep": 0.012,
+            "interface": interface or {"type": "kinematic"},
+            "tasks": [{"type": "posture", "stiffness": 20.0}],
+            "constraints": [{"type": "joint_limits"}],
+            "plugins": [
+                {"type": "random_posture", "joints": list(JOINTS), "hold": [0.4, 0.8], "seed": 3},
+                {"type": "contact_observer", **plugin},
+            ],
+        }
+    )
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return trained_models(tmp_path_factory)
+
+
+def test_observer_in_the_loop_publishes_what_the_models_say(trained: Path, tmp_path: Path) -> None:
+    port = free_loopback_port()
+    robot = subprocess.Popen(
+        [sys.executable, "-m", "taskqp.sim.process", "pepper", "--port", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        config = _config(
+            {"models": str(trained)},
+            {"type": "zenoh", "robot": "pepper", "endpoint": f"tcp/127.0.0.1:{port}"},
+        )
+        ctrl = Controller(config, log_path=str(tmp_path / "log.parquet"))
+        ctrl.run(4.0)
+    finally:
+        robot.terminate()
+        robot.wait(10)
+    store = ctrl.datastore
+    assert store.get("contact_observer.joints", tuple) == JOINTS
+    assert store.get("contact_observer.delta", float) == pytest.approx(np.radians(2.5))
+    assert store.get("contact_observer.contact", np.ndarray).dtype == bool
+    log = pq.read_table(tmp_path / "log.parquet")
+    card, fitted = models.load(trained)
+    offset = card.latency_cycles + 1
+    arm = card.arm_joints
+    frame = {"episode": np.zeros(log.num_rows, int)}
+    for kind in ("q_d", "qdot_d", "qddot_d", "tau_d", "q"):
+        frame |= {f"{kind}.{j}": np.asarray(log[f"{kind}.{j}"]) for j in arm}
+    for joint in JOINTS:
+        # ε pairs command k − offset with the reading of step k, as the dataset does
+        q_d, q = np.asarray(log[f"q_d.{joint}"]), np.asarray(log[f"q.{joint}"])
+        eps = np.asarray(log[f"contact_observer.eps.{joint}"])
+        assert np.all(eps[:offset] == 0.0)
+        assert np.allclose(eps[offset:], q_d[:-offset] - q[offset:], atol=1e-12, rtol=0)
+        assert np.ptp(eps) > np.radians(0.5)  # the arm really moved and lagged
+        # ε_exp is the model's prediction for that command, from the same features offline
+        X = feature_matrix(frame, fitted[joint].features, arm, card.dt)
+        expected = fitted[joint].predict(X)
+        eps_exp = np.asarray(log[f"contact_observer.eps_exp.{joint}"])
+        assert np.allclose(eps_exp[offset:], expected[:-offset], atol=1e-9, rtol=0)
+        r = np.asarray(log[f"contact_observer.r.{joint}"])
+        assert np.allclose(r, eps - eps_exp, atol=1e-12, rtol=0)
+        flag = np.asarray(log[f"contact_observer.contact.{joint}"])
+        assert np.array_equal(flag == 1.0, np.abs(r) >= np.radians(2.5))
+        # the model explains most of the free-motion error
+        assert np.std(r[offset:]) < 0.6 * np.std(eps[offset:])
+
+
+def test_raw_kind_needs_no_models_and_filters_with_a_median() -> None:
+    """kind raw: ε_exp = 0, r = ε; with median_window 5 the published r is the median of the last 5."""
+    ctrl = Controller(_config({"kind": "raw", "median_window": 5, "joints": list(JOINTS)}))
+    ctrl.start()
+    store = ctrl.datastore
+    idx = [ctrl.robot.joint_index(j) for j in JOINTS]
+    q_d, q, eps, res, flags = [], [], [], [], []
+    for _ in range(80):
+        ctrl.step()
+        q_d.append(ctrl.q_d[idx].copy())
+        q.append(ctrl.q_measured[idx].copy())
+        eps.append(store.get("contact_observer.eps", np.ndarray).copy())
+        res.append(store.get("contact_observer.residual", np.ndarray).copy())
+        flags.append(store.get("contact_observer.contact", np.ndarray).copy())
+    ctrl.stop()
+    assert store.get("contact_observer.joints", tuple) == JOINTS
+    assert np.all(store.get("contact_observer.eps_expected", np.ndarray) == 0.0)
+    offset = 2  # latency 1 cycle by default + 1
+    for k in range(offset + 5, 80):
+        assert np.array_equal(eps[k], q_d[k - offset] - q[k])
+        assert np.array_equal(res[k], np.median(eps[k - 4 : k + 1], axis=0))
+        assert np.array_equal(flags[k], np.abs(res[k]) >= np.radians(2.5))
+    assert np.ptp(np.array(eps)) > 0  # the posture moved: ε is not trivially zero
+
+
+def _refused(plugin: dict[str, Any]) -> str:
+    with pytest.raises(ConfigError) as err:
+        Controller(_config(plugin))
+    message = str(err.value)
+    assert "\n" not in message
+    return message
+
+
+def test_models_whose_features_do_not_match_the_configuration_are_refused(trained: Path) -> None:
+    card, fitted = models.load(trained)
+    wrong = [*fitted[JOINTS[0]].features[:-1], "LWristYaw.tau_d_lag8"]
+    message = _refused({"models": str(trained), "features": {JOINTS[0]: wrong}})
+    assert str(trained / models.CARD) in message and JOINTS[0] in message and "features" in message
+    assert "linear+xgboost" in _refused(
+        {"models": str(trained), "kind": "linear+xgboost", "joints": ["HeadYaw"]}
+    )
+    assert "latency" in _refused({"models": str(trained), "latency_cycles": card.latency_cycles + 1})
+    assert "models" in _refused({"kind": "xgboost"})
+
+
+def test_corrupted_or_truncated_model_files_are_refused(trained: Path, tmp_path: Path) -> None:
+    broken = tmp_path / "models"
+    shutil.copytree(trained, broken)
+    path = broken / f"{JOINTS[0]}.ubj"
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    message = _refused({"models": str(broken)})
+    assert str(path) in message and "sha256" in message
+    # without the hash, XGBoost's own reader refuses it, as one line naming the file
+    card = json.loads((broken / models.CARD).read_text())
+    del card["models"][JOINTS[0]]["sha256"]
+    (broken / models.CARD).write_text(json.dumps(card))
+    message = _refused({"models": str(broken)})
+    assert str(path) in message and "not a readable XGBoost model" in message
+    (broken / models.CARD).write_text("{")
+    assert "not JSON" in _refused({"models": str(broken)})
