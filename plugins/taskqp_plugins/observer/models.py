@@ -133,13 +133,8 @@ def fit(
     eta: float = 0.3,
     depth: int = 8,
     nthread: int = 2,
-    linear_features: int | None = None,
 ) -> JointModel:
-    """Fit one family on rows X (features in ``features`` order) and targets y (rad).
-
-    ``linear_features``: ``linear+xgboost`` fits its linear part on the first n features only (the
-    instantaneous ones, whose extrapolation to faster motion is the point; bounded history features
-    such as the time since a flip are left to the trees); their coefficients are 0 for the others."""
+    """Fit one family on rows X (features in ``features`` order) and targets y (rad)."""
     features = list(features)
     if kind == "raw":
         return JointModel("raw", [])
@@ -148,10 +143,9 @@ def fit(
     coef, intercept = None, 0.0
     target = y
     if kind in ("linear", "linear+xgboost"):
-        n = X.shape[1] if linear_features is None or kind == "linear" else linear_features
-        A = np.column_stack([X[:, :n], np.ones(len(X))])
+        A = np.column_stack([X, np.ones(len(X))])
         sol, *_ = np.linalg.lstsq(A, y, rcond=None)
-        coef, intercept = np.r_[sol[:-1], np.zeros(X.shape[1] - n)], float(sol[-1])
+        coef, intercept = sol[:-1], float(sol[-1])
         if kind == "linear":
             return JointModel("linear", features, coef, intercept)
         target = y - A @ sol
@@ -163,8 +157,6 @@ def fit(
         params = xgb_params(depth, eta, nthread)
         rounds = n_estimators
         hyper = {"n_estimators": n_estimators, "eta": eta, "max_depth": depth}
-        if kind == "linear+xgboost":
-            hyper["linear_features"] = len(features) if linear_features is None else linear_features
     else:
         raise ConfigError(f"unknown model kind {kind!r} (known: {', '.join(KINDS)})")
     booster = xgb.train(params, xgb.QuantileDMatrix(X, target, nthread=nthread), rounds)

@@ -326,8 +326,6 @@ def train_joint(
     for kind in args.families:
         fc = family_cols[kind]
         kind_hyper: dict[str, Any] = dict(hyper)
-        if kind == "linear+xgboost":
-            kind_hyper["linear_features"] = len(cols)
         if kind == "tree":
             if args.paper_defaults:
                 kind_hyper["depth"] = 10
