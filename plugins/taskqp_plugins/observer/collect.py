@@ -30,6 +30,7 @@ import numpy as np
 
 import taskqp
 from taskqp.errors import ConfigError, TaskqpError
+from taskqp.stopping import stop_on_signals
 from taskqp_plugins.observer import dataset
 from taskqp_plugins.observer.scenarios import SCENARIOS, CollectScenario
 
@@ -150,45 +151,48 @@ def _supervise(plans: list[Plan], manifest: dataset.Manifest, total: int, progre
         ctx.Process(target=_worker_main, args=(plan, messages, os.getpid()), daemon=True) for plan in plans
     ]
     started = time.perf_counter()
-    for process in workers:
-        process.start()
     bar = tqdm(total=total, unit="row", disable=not progress, smoothing=0.05)
     done: dict[int, dict[str, Any]] = {}
     failure: str | None = None
     latencies: set[tuple[int, str]] = set()
-    try:
-        while len(done) + (failure is not None) < len(workers) and failure is None:
-            try:
-                kind, worker, payload = messages.get(timeout=1.0)
-            except queue.Empty:
-                dead = [p for i, p in enumerate(workers) if i not in done and not p.is_alive()]
-                if dead:
-                    failure = f"worker exited with code {dead[0].exitcode} without reporting"
-                continue
-            if kind == "progress":
-                bar.update(payload)
-            elif kind == "latency":
-                latencies.add(payload)
-                if len({lat for lat, _ in latencies}) > 1:
-                    failure = f"robot processes report different latencies: {sorted(latencies)}"
-                manifest.data["latency_cycles"], manifest.data["latency_source"] = payload
-                manifest.data["measurement_offset"] = payload[0] + 1
-                manifest.save()
-            elif kind == "shard":
-                manifest.data["dropped_contact"] += payload["dropped_contact"]
-                manifest.add_shard(payload)
-            elif kind == "done":
-                done[worker] = payload
-            elif kind == "error":
-                failure = f"worker {worker}: {payload}"
-    except KeyboardInterrupt:
-        failure = "interrupted"
-    finally:
-        bar.close()
+    # Ctrl+C (which also reaches the robot processes, in our process group) or SIGTERM: stop, keep the
+    # shards listed so far.
+    with stop_on_signals() as stop_requested:
         for process in workers:
-            if process.is_alive() and failure is not None:
-                process.terminate()
-            process.join(30)
+            process.start()
+        try:
+            while len(done) < len(workers) and failure is None and not stop_requested():
+                try:
+                    kind, worker, payload = messages.get(timeout=0.5)
+                except queue.Empty:
+                    dead = [p for i, p in enumerate(workers) if i not in done and not p.is_alive()]
+                    if dead:
+                        failure = f"worker exited with code {dead[0].exitcode} without reporting"
+                    continue
+                if kind == "progress":
+                    bar.update(payload)
+                elif kind == "latency":
+                    latencies.add(payload)
+                    if len({lat for lat, _ in latencies}) > 1:
+                        failure = f"robot processes report different latencies: {sorted(latencies)}"
+                    manifest.data["latency_cycles"], manifest.data["latency_source"] = payload
+                    manifest.data["measurement_offset"] = payload[0] + 1
+                    manifest.save()
+                elif kind == "shard":
+                    manifest.data["dropped_contact"] += payload["dropped_contact"]
+                    manifest.add_shard(payload)
+                elif kind == "done":
+                    done[worker] = payload
+                elif kind == "error":
+                    failure = f"worker {worker}: {payload}"
+        finally:
+            if stop_requested():
+                failure = "interrupted"
+            bar.close()
+            for process in workers:
+                if process.is_alive() and failure is not None:
+                    process.terminate()
+                process.join(30)
     wall = time.perf_counter() - started
     if failure is not None:
         shards = len(manifest.data["shards"])
@@ -197,6 +201,9 @@ def _supervise(plans: list[Plan], manifest: dataset.Manifest, total: int, progre
             file=sys.stderr,
         )
         return 130 if failure == "interrupted" else 2
+    pushes = [push | {"worker": w} for w, d in sorted(done.items()) for push in d.pop("push_log")]
+    if pushes:  # push_id and worker identify a push's rows (``worker_of(episode)``)
+        manifest.data["pushes"] = pushes
     stats = _summary(done, wall)
     manifest.data["collection"] = stats
     from taskqp.robot.model import load_robot
@@ -305,7 +312,7 @@ class Worker:
         self.scenario: CollectScenario = SCENARIOS[plan.scenario]
 
     def run(self) -> dict[str, Any]:
-        from taskqp.demo import stop_robot_process
+        from taskqp.demo import start_robot_process, stop_robot_process
         from taskqp.zenoh_config import free_loopback_port
 
         plan = self.plan
@@ -314,23 +321,11 @@ class Worker:
         logs = plan.out / "logs"
         logs.mkdir(exist_ok=True)
         with (logs / f"robot-w{plan.worker}.log").open("wb") as log:
-            robot = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "taskqp.cli",
-                    "sim",
-                    "pepper",
-                    "--lockstep",
-                    "--port",
-                    str(port),
-                    "--seed",
-                    str(plan.seed),
-                    "--name",
-                    self.name,
-                    "--config",
-                    str(plan.sim_config),
-                ],
+            robot = start_robot_process(
+                port,
+                plan.seed,
+                *("--name", self.name, "--config", str(plan.sim_config)),
+                new_session=False,  # killing the collector's process group ends its robots too
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 preexec_fn=_die_with_parent,
@@ -566,6 +561,7 @@ class Worker:
         stats["retargets"] = int(generator.retargets)
         stats["setpoints"] = int(generator.changes)
         stats["pushes"] = pusher.count if pusher is not None else 0
+        stats["push_log"] = pusher.log if pusher is not None else []
         return stats
 
     def _flush(self, shard: _ShardBuffer, index: int, dropped: int) -> None:
@@ -657,6 +653,7 @@ class _Pusher:
         self.active: tuple[int, str] | None = None  # (push id, link) of the push last sent
         self._busy_until = 1.0  # s: no push before, nor during a push and its gap
         self.count = 0
+        self.log: list[dict[str, Any]] = []  # every push sent (the manifest's "pushes")
         self._draw()
 
     def _draw(self) -> None:
@@ -683,6 +680,20 @@ class _Pusher:
         msg = self.p.TouchMsg(self._link, np.array(self._point), self._force, duration, self._ramp)
         self.publisher.put(self.p.encode_touch(msg, seq=self.count))
         self.active = (self.count, self._link)
+        self.log.append(
+            {
+                "push_id": self.count,
+                "link": self._link,
+                "point": list(self._point),
+                "force": self._force.tolist(),
+                "level": float(np.linalg.norm(self._force)),
+                "ramp": self._ramp,
+                "hold": self._hold,
+                "duration": duration,
+                "still": self._still,
+                "sent_at": now,
+            }
+        )
         self.count += 1
         self._busy_until = now + duration + self.plan.gap
         self._draw()
