@@ -34,11 +34,11 @@ cases:
 conditions:
   - name: dwell and blend
     plugins:
-      - {type: contact_observer, kind: raw}
+      - {type: contact_observer, models: pepper}
       - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: abrupt release
     plugins:
-      - {type: contact_observer, kind: raw}
+      - {type: contact_observer, models: pepper}
       - {type: compliance, dwell: 0.0, blend: 0.0}
 table:
   - pushes

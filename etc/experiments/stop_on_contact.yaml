@@ -2,7 +2,9 @@
 # left (etc/scenarios/person_back.yaml); Pepper opens its left arm (LShoulderRoll 0.1 → 1.4 rad) towards
 # the back and must stop when it touches it. One case per LShoulderPitch target (the hand meets the back
 # lower or higher); conditions: no observer (the arm keeps pushing) and each observer with the
-# compliance law at K_c = K_v = 0 (stop on contact), held until the end (dwell: null).
+# compliance law at K_c = K_v = 0 (stop on contact), held until the end (dwell: null): the paper's
+# learned observer (XGBoost, shipped: `models: pepper`), the beyond-paper linear+xgboost, and the raw
+# threshold (ε_exp = 0) as the baseline.
 description: stop on contact with a person's back, at several shoulder pitch targets
 duration: 5.0  # s
 scenario: ../scenarios/person_back.yaml
@@ -38,6 +40,26 @@ cases:
           - {at: 1.5, target: {LShoulderRoll: 1.4}}
 conditions:
   - name: observer off
+  - name: learned observer
+    plugins:
+      - {type: contact_observer, models: pepper}
+      - type: compliance
+        dwell: null
+        gains:
+          LShoulderPitch: {K_c: 0, K_v: 0}
+          LShoulderRoll: {K_c: 0, K_v: 0}
+          LElbowYaw: {K_c: 0, K_v: 0}
+          LElbowRoll: {K_c: 0, K_v: 0}
+  - name: learned, linear+xgboost
+    plugins:
+      - {type: contact_observer, kind: linear+xgboost, models: pepper}
+      - type: compliance
+        dwell: null
+        gains:
+          LShoulderPitch: {K_c: 0, K_v: 0}
+          LShoulderRoll: {K_c: 0, K_v: 0}
+          LElbowYaw: {K_c: 0, K_v: 0}
+          LElbowRoll: {K_c: 0, K_v: 0}
   - name: raw threshold
     plugins:
       - {type: contact_observer, kind: raw}

@@ -3,7 +3,10 @@ Zenoh, the contact observer and the compliance law — printing the measured tab
 the figures and, where rendering works, a video of the first run.
 
 By default the second experiment (guided by touch, 30 s per condition); ``--experiment stop_on_contact``
-for the first. Whatever happens (end, error, Ctrl+C, SIGTERM), each robot process is stopped and waited
+for the first. The observer is the learned one shipped with taskqp (``models: pepper``); ``--retrain``
+first collects free motion on the simulator and trains the paper's models afresh into ``OUT/retrain``
+(``taskqp observer collect`` and ``train``, with their progress output), then runs with those. Whatever
+happens (end, error, Ctrl+C, SIGTERM), each robot process is stopped and waited
 for before the demo returns; what was logged is kept.
 """
 
@@ -15,6 +18,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+FAMILIES = ("--families", "xgboost", "linear+xgboost")  # the paper's, and the beyond-paper one
 DEFAULT_DURATION = {"guided_compliance": 30.0}  # s per run; others: the experiment's own
 
 
@@ -32,6 +36,15 @@ def add_command(subparsers: Any) -> None:
     demo.add_argument("--duration", type=float, help="s of robot time per run (guided_compliance: 30)")
     demo.add_argument("--seeds", type=int, default=1, help="seeds 0..N−1 (default 1)")
     demo.add_argument("--no-video", action="store_true", help="do not record the first run")
+    demo.add_argument(
+        "--retrain",
+        action="store_true",
+        help="collect free motion and train the observer afresh into OUT/retrain, then use those models",
+    )
+    demo.add_argument(
+        "--retrain-duration", type=float, default=240.0, help="s of robot time collected (default 240)"
+    )
+    demo.add_argument("--workers", type=int, default=2, help="robot processes collecting (default 2)")
     demo.set_defaults(func=run)
 
 
@@ -49,6 +62,12 @@ def run(args: argparse.Namespace) -> int:
     if duration is not None:
         exp = exp.model_copy(update={"duration": duration})
     out = Path(args.out)
+    if args.retrain:
+        trained = retrain(out / "retrain", args.retrain_duration, args.workers)
+        exp = exp.model_copy(
+            update={k: _with_models(getattr(exp, k), trained) for k in ("cases", "conditions")}
+        )
+        print(f"taskqp demo: observer: {trained}")
     video = None if args.no_video else str((out / "video.mp4").resolve())
     started = time.perf_counter()
     document = run_and_report(exp, args.seeds, out, record=video)
@@ -72,3 +91,37 @@ def run(args: argparse.Namespace) -> int:
         reason = [line for line in first.read_text(errors="replace").splitlines() if "not recording" in line]
         print(f"video: not recorded ({reason[0].split(': ', 1)[-1] if reason else f'see {first}'})")
     return 0
+
+
+def retrain(root: Path, duration: float, workers: int) -> Path:
+    """Collect ``duration`` s of free motion with ``workers`` robots and train the paper's models (and
+    linear+xgboost) on it, through the ``taskqp observer`` commands; returns the model directory."""
+    import subprocess
+
+    from taskqp.errors import ConfigError
+
+    if root.exists():
+        raise ConfigError(f"{root} exists: remove it or choose another --out")
+    data, trained = root / "data", root / "models"
+    observer = [sys.executable, "-m", "taskqp.cli", "observer"]
+    steps = [
+        [*observer, "collect", "--out", str(data), "--duration", str(duration), "--workers", str(workers)],
+        [*observer, "train", str(data), "--out", str(trained), "--paper-defaults", "--no-figures", *FAMILIES],
+    ]
+    for step in steps:
+        code = subprocess.run(step).returncode  # progress bar and lines go straight to the terminal
+        if code != 0:
+            raise ConfigError(f"`taskqp observer {step[4]}` failed (exit {code}); see its output above")
+    return trained
+
+
+def _with_models(variants: list[Any], trained: Path) -> list[Any]:
+    """The variants with every ``contact_observer`` that uses the shipped models pointed at ``trained``."""
+    out = []
+    for v in variants:
+        plugins = [
+            p | {"models": str(trained)} if p.get("type") == "contact_observer" and p.get("models") else p
+            for p in v.plugins
+        ]
+        out.append(v.model_copy(update={"plugins": plugins}))
+    return out

@@ -30,19 +30,24 @@ def robot_processes(out: Path) -> set[int]:
     return pids
 
 
-def test_demo_runs_guided_compliance_and_cleans_up(tmp_path: Path, raw_observer: dict[str, str]) -> None:
+def test_demo_runs_guided_compliance_and_cleans_up(tmp_path: Path, env: dict[str, str]) -> None:
     result = subprocess.run(
         [*DEMO, "--out", str(tmp_path), "--duration", "8", "--no-video"],
         capture_output=True,
         text=True,
         timeout=300,
-        env=raw_observer,
+        env=env,
     )
     assert result.returncode == 0, result.stderr
     assert "| detected [%] |" in result.stdout.replace("case | condition | pushes ", "")
     document = json.loads((tmp_path / "metrics.json").read_text())
     conditions = {r["condition"] for r in document["runs"]}
-    assert conditions == {"compliance", "compliance, abrupt release", "stiff arm"}
+    assert conditions == {
+        "compliance",
+        "compliance, abrupt release",
+        "compliance, raw threshold",
+        "stiff arm",
+    }
     for run in document["runs"]:
         assert run["metrics"]["pushes"] >= 2  # pushes from 2 s, 1.5–3 s apart, until 1 s before the end
         assert pq.read_table(run["log"]).num_rows == round(8.0 / 0.012)
@@ -50,13 +55,13 @@ def test_demo_runs_guided_compliance_and_cleans_up(tmp_path: Path, raw_observer:
     assert not robot_processes(tmp_path), "a robot process outlived the demo"
 
 
-def test_ctrl_c_stops_demo_and_robot(tmp_path: Path, raw_observer: dict[str, str]) -> None:
+def test_ctrl_c_stops_demo_and_robot(tmp_path: Path, env: dict[str, str]) -> None:
     demo = subprocess.Popen(
         [*DEMO, "--out", str(tmp_path), "--experiment", "stop_on_contact", "--no-video"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env=raw_observer,
+        env=env,
     )
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob("seed-0/*/*/log.parquet")) and time.monotonic() < deadline:
@@ -70,3 +75,25 @@ def test_ctrl_c_stops_demo_and_robot(tmp_path: Path, raw_observer: dict[str, str
     assert not robot_processes(tmp_path), "the robot process outlived the demo"
     (log,) = tmp_path.glob("seed-0/*/*/log.parquet")
     assert pq.read_table(log).num_rows > 0  # what was logged is kept, readable
+
+
+def test_demo_retrain_collects_trains_and_runs_with_those_models(tmp_path: Path, env: dict[str, str]) -> None:
+    args = ["--experiment", "stop_on_contact", "--duration", "2.0", "--no-video", "--retrain"]
+    result = subprocess.run(
+        [*DEMO, "--out", str(tmp_path), *args, "--retrain-duration", "60"],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=env,
+    )
+    assert result.returncode == 0, result.stderr
+    trained = tmp_path / "retrain" / "models"
+    card = json.loads((trained / "model_card.json").read_text())
+    assert card["dataset"]["rows"] == round(60 / 0.012) and card["paper_defaults"]
+    assert f"observer: {trained}" in result.stdout
+    assert "training" in result.stderr and "row" in result.stderr  # the progress bars
+    document = json.loads((tmp_path / "metrics.json").read_text())
+    learned = [r for r in document["runs"] if r["condition"] == "learned observer"]
+    assert len(learned) == 3 and all(r["metrics"]["truth_missing"] == 0 for r in learned)
+    again = subprocess.run([*DEMO, "--out", str(tmp_path), *args], capture_output=True, text=True, env=env)
+    assert again.returncode == 2 and "retrain exists" in again.stderr and "Traceback" not in again.stderr

@@ -25,17 +25,18 @@ def truth_sum(log: Path, kind: str) -> np.ndarray:
     return np.nansum([table[c].to_numpy() for c in columns], axis=0)  # NaN: a truth that did not arrive
 
 
-def test_stop_on_contact_short(tmp_path: Path, raw_observer: dict[str, str]) -> None:
-    result = taskqp(
-        "experiment", "stop_on_contact", "--duration", "3.2", "--out", str(tmp_path), env=raw_observer
-    )
+def test_stop_on_contact_short(tmp_path: Path, env: dict[str, str]) -> None:
+    result = taskqp("experiment", "stop_on_contact", "--duration", "3.2", "--out", str(tmp_path), env=env)
     assert result.returncode == 0, result.stderr
     assert "| pitch 0.8 | observer off |" in result.stdout
     document = json.loads((tmp_path / "metrics.json").read_text())
-    assert len(document["runs"]) == 3 * 2 and document["seeds"] == 1
+    assert len(document["runs"]) == 3 * 4 and document["seeds"] == 1
     for run in document["runs"]:
         force = truth_sum(Path(run["log"]), "contact")
         m = run["metrics"]
+        if run["condition"] != "observer off":  # the learned observers predict ε_exp, the raw one does not
+            eps_exp = pq.read_table(run["log"])["contact_observer.eps_exp.LShoulderRoll"].to_numpy()
+            assert (np.abs(eps_exp).max() > 0.0) == (run["condition"] != "raw threshold"), run["condition"]
         assert (
             m["truth_missing"] == np.isnan(pq.read_table(run["log"])["interface.truth.contact.l_wrist"]).sum()
         )
@@ -53,7 +54,7 @@ def test_stop_on_contact_short(tmp_path: Path, raw_observer: dict[str, str]) -> 
     assert {p.name for p in tmp_path.glob("*.png")} == {"pitch_0.5.png", "pitch_0.8.png", "pitch_1.1.png"}
 
 
-def test_guided_compliance_short_two_seeds(tmp_path: Path, raw_observer: dict[str, str]) -> None:
+def test_guided_compliance_short_two_seeds(tmp_path: Path, env: dict[str, str]) -> None:
     result = taskqp(
         "experiment",
         "guided_compliance",
@@ -63,11 +64,11 @@ def test_guided_compliance_short_two_seeds(tmp_path: Path, raw_observer: dict[st
         "2",
         "--out",
         str(tmp_path),
-        env=raw_observer,
+        env=env,
     )
     assert result.returncode == 0, result.stderr
     document = json.loads((tmp_path / "metrics.json").read_text())
-    assert len(document["runs"]) == 2 * 3
+    assert len(document["runs"]) == 2 * 4
     by_seed: dict[int, list[float]] = {}
     for run in document["runs"]:
         m = run["metrics"]
@@ -76,7 +77,7 @@ def test_guided_compliance_short_two_seeds(tmp_path: Path, raw_observer: dict[st
         assert m["push_impulse_Ns"] == np.float64(truth_sum(Path(run["log"]), "external").sum() * 0.012)
         by_seed.setdefault(run["seed"], []).append(m["pushes"])
         assert 0.0 <= m["detected_share"] <= 1.0 and m["free_minutes"] > 0.0
-    assert by_seed[0] != by_seed[1] or document["runs"][0]["metrics"] != document["runs"][3]["metrics"]
+    assert by_seed[0] != by_seed[1] or document["runs"][0]["metrics"] != document["runs"][4]["metrics"]
     pooled = document["aggregate"]["random set-points"]["compliance"]
     runs = [r["metrics"] for r in document["runs"] if r["condition"] == "compliance"]
     assert pooled["false_per_min"] == sum(m["false_detections"] for m in runs) / sum(
@@ -84,27 +85,23 @@ def test_guided_compliance_short_two_seeds(tmp_path: Path, raw_observer: dict[st
     )
 
 
-def test_plot_globs_and_errors(tmp_path: Path, raw_observer: dict[str, str]) -> None:
-    run = taskqp(
-        "experiment", "stop_on_contact", "--duration", "1.0", "--out", str(tmp_path), env=raw_observer
-    )
+def test_plot_globs_and_errors(tmp_path: Path, env: dict[str, str]) -> None:
+    run = taskqp("experiment", "stop_on_contact", "--duration", "1.0", "--out", str(tmp_path), env=env)
     assert run.returncode == 0, run.stderr
     log = tmp_path / "seed-0" / "pitch_0.8" / "raw_threshold" / "log.parquet"
     out = tmp_path / "r.png"
-    result = taskqp(
-        "plot", str(log), "contact_observer.r.*", "q_d.LShoulderRoll", "--out", str(out), env=raw_observer
-    )
+    result = taskqp("plot", str(log), "contact_observer.r.*", "q_d.LShoulderRoll", "--out", str(out), env=env)
     assert result.returncode == 0, result.stderr
     assert out.stat().st_size > 10_000
-    bad = taskqp("plot", str(log), "contact_observr.*", env=raw_observer)
+    bad = taskqp("plot", str(log), "contact_observr.*", env=env)
     assert bad.returncode == 2
     assert bad.stderr.strip().splitlines() == [f"taskqp: error: {log}: no column matches 'contact_observr.*'"]
-    missing = taskqp("plot", str(tmp_path / "nope.parquet"), "t", env=raw_observer)
+    missing = taskqp("plot", str(tmp_path / "nope.parquet"), "t", env=env)
     assert missing.returncode == 2 and "nope.parquet: file not found" in missing.stderr
 
 
-def test_experiment_errors_are_one_line(tmp_path: Path, raw_observer: dict[str, str]) -> None:
-    unknown = taskqp("experiment", "nope", env=raw_observer)
+def test_experiment_errors_are_one_line(tmp_path: Path, env: dict[str, str]) -> None:
+    unknown = taskqp("experiment", "nope", env=env)
     assert unknown.returncode == 2 and "Traceback" not in unknown.stderr
     assert (
         "no experiment named 'nope' (known: guided_compliance, release_transition, stop_on_contact;"
@@ -114,7 +111,7 @@ def test_experiment_errors_are_one_line(tmp_path: Path, raw_observer: dict[str, 
     broken["conditions"][0]["plugins"][1]["gains"] = {"LShoulderPitch": {"K_c": -1, "K_v": 0}}
     path = tmp_path / "broken.yaml"
     path.write_text(yaml.safe_dump(broken))
-    result = taskqp("experiment", str(path), "--out", str(tmp_path / "out"), env=raw_observer)
+    result = taskqp("experiment", str(path), "--out", str(tmp_path / "out"), env=env)
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
     assert f"{path}: conditions[0].plugins[1].gains.LShoulderPitch.K_c: " in result.stderr
     assert not (tmp_path / "out" / "seed-0").exists()  # refused before any robot process started

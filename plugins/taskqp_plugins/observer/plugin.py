@@ -10,12 +10,13 @@ With ``median_window`` W > 1 the flag (and the published r) use the median of th
 it rejects isolated spikes but delays a step response by about W/2 cycles (W = 50, the authors' later
 code, costs ~300 ms at 12 ms).
 
-``kind: raw`` is the raw-threshold baseline (ε_exp = 0) and needs no model directory.
+``kind: raw`` is the raw-threshold baseline (ε_exp = 0) and needs no model directory. ``models`` is a
+directory, or the name of a model set shipped with the package (``models: pepper``: trained by
+``taskqp observer train --paper-defaults`` on the default simulator, see :mod:`.shipped`).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated
 
 import numpy as np
@@ -24,7 +25,7 @@ from pydantic import Field
 from taskqp.controller import Controller
 from taskqp.errors import ConfigError
 from taskqp.plugin import Plugin, PluginConfig
-from taskqp_plugins.observer import models
+from taskqp_plugins.observer import models, shipped
 from taskqp_plugins.observer.features import FeatureBuilder, measurement_offset
 from taskqp_plugins.observer.models import Kind
 from taskqp_plugins.observer.predict import JointModels
@@ -35,7 +36,7 @@ KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta")
 
 class ContactObserverConfig(PluginConfig):
     kind: Kind = "xgboost"  # model family; raw: ε_exp = 0, no models needed
-    models: str | None = None  # model directory written by `taskqp observer train`
+    models: str | None = None  # a directory written by `taskqp observer train`, or a shipped set: pepper
     joints: list[str] | None = None  # monitored joints (default: the card's; raw: the paper's four)
     features: dict[str, list[str]] | None = None  # expected features per joint: the card must match
     delta_deg: Annotated[float, Field(gt=0)] = 2.5  # deg, contact threshold |r| ≥ δ
@@ -90,10 +91,11 @@ class ContactObserver(Plugin):
     ) -> tuple[list[str], int, list[str]]:
         if config.models is None:
             raise ConfigError(
-                f"kind {config.kind!r} needs 'models' (a directory from `taskqp observer train`)",
+                f"kind {config.kind!r} needs 'models' (a directory from `taskqp observer train`, or a "
+                f"shipped set: {', '.join(shipped.names())})",
                 loc=("models",),
             )
-        root = Path(config.models)
+        root = shipped.resolve(config.models)
         try:
             found = models.families(root)
         except ConfigError as exc:

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import xgboost as xgb
+from tqdm import tqdm
 
 from taskqp.errors import ConfigError
 from taskqp_plugins.observer import dataset, models
@@ -70,6 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--families", nargs="+", default=list(FAMILIES), choices=FAMILIES, help="model families to fit"
     )
     parser.add_argument("--nthread", type=int, default=2, help="XGBoost threads")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 
 
@@ -257,7 +259,7 @@ def dataset_hash(directory: Path, manifest: dict[str, Any]) -> str:
 
 
 def _log(msg: str) -> None:
-    print(f"taskqp observer train: {msg}", flush=True)
+    tqdm.write(f"taskqp observer train: {msg}")  # above the progress bar, if one is shown
 
 
 def train_joint(
@@ -379,12 +381,13 @@ def run(args: argparse.Namespace) -> int:
             "rows": table.num_rows,
             "sha256": dataset_hash(data_dir, manifest),
             "path": str(data_dir),
+            "sim": {k: v for k, v in manifest.get("sim", {}).items() if k != "file"},  # what ε depends on
         },
         "paper_defaults": bool(args.paper_defaults),
     }
     per_family: dict[str, dict[str, models.JointModel]] = {k: {} for k in args.families}
     analyses: dict[str, Any] = {}
-    for joint in joints:
+    for joint in tqdm(joints, desc="training", unit="joint", disable=args.no_progress):
         t0 = time.perf_counter()
         y = np.asarray(table[f"eps.{joint}"], dtype=float)
         fitted, analysis = train_joint(joint, X, y, episode, names, args)
