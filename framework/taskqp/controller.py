@@ -142,16 +142,7 @@ class Controller:
     def start(self) -> None:
         """Connect, take the measured posture as q_d (q̇_d = 0), reset tasks, constraints, plugins."""
         self.sensors = self.interface.start(self.robot.default_q)
-        self.q_measured = self.sensors.q.copy()
-        self.q_d[:] = np.clip(self.q_measured, self.robot.limits.lower, self.robot.limits.upper)
-        self.qdot_d[:] = 0.0
-        self.state.update(self.q_d, self.qdot_d)
-        for task in self.tasks.values():
-            task.reset(self.state)
-        for c in self.constraints.values():
-            c.reset(self.state)
-        for plugin in self.plugins:
-            plugin.reset(self)
+        self._restart_from_measured()
         if self._log_path:
             self.log = ParquetLog(
                 self._log_path,
@@ -164,6 +155,20 @@ class Controller:
                 },
             )
         self._started = True
+
+    def _restart_from_measured(self) -> None:
+        """q_d = the measured posture (in limits), q̇_d = 0, and everything reset from there."""
+        assert self.sensors is not None
+        self.q_measured = self.sensors.q.copy()
+        self.q_d[:] = np.clip(self.q_measured, self.robot.limits.lower, self.robot.limits.upper)
+        self.qdot_d[:] = 0.0
+        self.state.update(self.q_d, self.qdot_d)
+        for task in self.tasks.values():
+            task.reset(self.state)
+        for c in self.constraints.values():
+            c.reset(self.state)
+        for plugin in self.plugins:
+            plugin.reset(self)
 
     def stop(self) -> None:
         """Close the log and the interface; safe to call twice."""
@@ -196,6 +201,8 @@ class Controller:
         t0 = clock()
         if self.iteration > 0:  # the first iteration answers the sensors start() returned
             self.sensors = self.interface.read()
+            if self.sensors.extra.get("resumed"):  # a robot process came back: start again from it
+                self._restart_from_measured()
         if self.sensors is None:
             raise TaskqpError("Controller.step() before start()")
         self.q_measured = self.sensors.q

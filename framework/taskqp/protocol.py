@@ -7,7 +7,9 @@ message, not after it has driven the wrong joints. ``info`` (a query reply) is J
 
 Decoding never trusts its input: anything malformed raises :class:`ProtocolError`, an
 :class:`~taskqp.errors.InterfaceError` that also carries the header's sequence number when the
-header itself could be read.
+header itself could be read, and the refusal reason (one of :data:`REFUSALS`) the robot counts.
+Whether a well-formed command answers a state the robot really published is the robot's
+:class:`AcceptanceWindow`.
 """
 
 from __future__ import annotations
@@ -27,14 +29,30 @@ import numpy as np
 
 from taskqp.errors import ConfigError, InterfaceError
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MAGIC = b"TKQP"
+
+# Why a command (or touch) was refused, in the order the state message carries their counts.
+REFUSALS = (
+    "malformed",  # shorter than a header, not TKQP, wrong kind or length, bad link name or touch values
+    "version",  # another protocol version
+    "joints",  # joint count or joint order hash differs (a touch: not 0)
+    "reserved",  # header flags or reserved field not 0
+    "future",  # seq newer than the newest state published
+    "stale",  # seq older than the acceptance window, or than a command already accepted
+    "duplicate",  # a second answer to a state already answered
+    "stamp",  # stamp not the answered state's (NaN included)
+    "non_finite",  # NaN or infinity in q, qdot, tau
+    "overflow",  # more commands between two cycles than the robot queues
+)
+COMMAND_WINDOW = 3  # cycles: a realtime command must answer one of the newest 3 states published
+TOUCH_WINDOW = 64  # cycles: a touch must answer one of the newest 64 states (a person types slowly)
 
 # magic, version, kind, flags, joint count, reserved, joint hash, seq, stamp (s), send time (ns)
 HEADER = struct.Struct("<4sHBBHHIQdq")
-STATE_FIXED = struct.Struct(
-    "<IIIIqq"
-)  # refused, clamped, watchdog holds, flags, last applied seq, round trip
+# refused, clamped, watchdog holds, flags, last applied seq, round trip, refusals by reason,
+# touches applied, touches refused, missed cycles, reserved
+STATE_FIXED = struct.Struct(f"<IIIIqq{len(REFUSALS)}IIIII")
 TOUCH_FIXED = struct.Struct("<3d3dddH")  # point, force, duration, ramp, link name length
 TRUTH_FIXED = struct.Struct("<HHI")  # entry count, reserved, hash of the robot's link list
 TRUTH_ENTRY = struct.Struct("<H6x6d3d")  # link index, padding, external wrench, contact force
@@ -53,11 +71,13 @@ class Kind(IntEnum):
 
 
 class ProtocolError(InterfaceError):
-    """A message that cannot be accepted; ``seq`` is its header's sequence number when readable."""
+    """A message that cannot be accepted; ``seq`` is its header's sequence number when readable,
+    ``reason`` one of :data:`REFUSALS`."""
 
-    def __init__(self, message: str, seq: int | None = None) -> None:
+    def __init__(self, message: str, seq: int | None = None, reason: str = "malformed") -> None:
         super().__init__(message)
         self.seq = seq
+        self.reason = reason
 
 
 def names_hash(names: Sequence[str]) -> int:
@@ -136,15 +156,28 @@ class Header:
     send_ns: int
     flags: int = 0
     version: int = PROTOCOL_VERSION
+    reserved: int = 0
+
+
+def _u32(value: int) -> int:
+    return min(value, 0xFFFFFFFF)  # a counter saturates rather than breaking the state message
 
 
 @dataclass
 class SafetyCounters:
     """Cumulative since the robot process started."""
 
-    refused: int = 0  # commands not applied: malformed, non-finite, wrong length, version or joint hash
+    refused: int = 0  # commands not applied, whatever the reason (the sum of ``reasons``)
     clamped: int = 0  # commands applied after clamping into joint limits
-    watchdog_holds: int = 0  # cycles held because no valid command arrived in time (realtime)
+    watchdog_holds: int = 0  # cycles held: no command for watchdog_cycles × control_dt s, or controller gone
+    reasons: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REFUSALS, 0))  # refused, by reason
+    touches: int = 0  # touches applied
+    touches_refused: int = 0
+    missed_cycles: int = 0  # realtime: ticks skipped because the loop fell a whole cycle behind
+
+    def refuse(self, reason: str) -> None:
+        self.reasons[reason] += 1
+        self.refused += 1
 
 
 @dataclass
@@ -210,33 +243,45 @@ def decode_header(data: bytes) -> Header:
     """The header of any message; checks size, magic and protocol version only."""
     if len(data) < HEADER.size:
         raise ProtocolError(f"message of {len(data)} bytes is shorter than the {HEADER.size}-byte header")
-    magic, version, kind, flags, n, _, h, seq, stamp, send_ns = HEADER.unpack_from(data)
+    magic, version, kind, flags, n, reserved, h, seq, stamp, send_ns = HEADER.unpack_from(data)
     if magic != MAGIC:
         raise ProtocolError(f"not a taskqp message (magic {magic!r}, expected {MAGIC!r})")
     if version != PROTOCOL_VERSION:
-        raise ProtocolError(f"protocol version {version} received, {PROTOCOL_VERSION} expected", seq)
-    return Header(kind, n, h, seq, stamp, send_ns, flags, version)
+        raise ProtocolError(
+            f"protocol version {version} received, {PROTOCOL_VERSION} expected", seq, "version"
+        )
+    return Header(kind, n, h, seq, stamp, send_ns, flags, version, reserved)
 
 
-def _checked_header(data: bytes, kind: Kind, layout: JointLayout | None, body: int | None) -> Header:
-    """Header checks in the order a reader needs them; ``body=None`` leaves the length to the caller."""
-    header = decode_header(data)
+def check_header(header: Header, kind: Kind, layout: JointLayout | None) -> None:
+    """Kind, reserved fields and joint layout (a ``touch`` carries none: count and hash 0)."""
     if header.kind != kind:
         name = Kind(header.kind).name.lower() if header.kind in Kind._value2member_map_ else "unknown"
         raise ProtocolError(
             f"{kind.name.lower()} message expected, kind {header.kind} ({name}) received", header.seq
         )
-    if layout is not None:
-        if header.n_joints != layout.n:
-            raise ProtocolError(
-                f"joint count mismatch: {header.n_joints} received, {layout.n} expected", header.seq
-            )
-        if header.joint_hash != layout.hash:
-            raise ProtocolError(
-                f"joint order hash mismatch: 0x{header.joint_hash:08x} received, "
-                f"0x{layout.hash:08x} expected for {list(layout.names)}",
-                header.seq,
-            )
+    if header.flags or header.reserved:
+        raise ProtocolError(
+            f"header flags {header.flags} and reserved {header.reserved} must be 0", header.seq, "reserved"
+        )
+    n, h = (layout.n, layout.hash) if layout is not None else (0, 0)
+    if header.n_joints != n:
+        raise ProtocolError(
+            f"joint count mismatch: {header.n_joints} received, {n} expected", header.seq, "joints"
+        )
+    if header.joint_hash != h:
+        names = list(layout.names) if layout is not None else []
+        raise ProtocolError(
+            f"joint order hash mismatch: 0x{header.joint_hash:08x} received, 0x{h:08x} expected for {names}",
+            header.seq,
+            "joints",
+        )
+
+
+def _checked_header(data: bytes, kind: Kind, layout: JointLayout | None, body: int | None) -> Header:
+    """Header checks in the order a reader needs them; ``body=None`` leaves the length to the caller."""
+    header = decode_header(data)
+    check_header(header, kind, layout)
     if body is not None and len(data) != HEADER.size + body:
         raise ProtocolError(
             f"{kind.name.lower()} message of {len(data)} bytes, {HEADER.size + body} expected"
@@ -265,11 +310,19 @@ def state_size(n_joints: int) -> int:
 def encode_state(layout: JointLayout, msg: StateMsg) -> bytes:
     flags = (STATE_HOLDING if msg.holding else 0) | (STATE_LOCKSTEP if msg.lockstep else 0)
     c = msg.counters
+    counts = (c.refused, c.clamped, c.watchdog_holds)
+    after = (c.touches, c.touches_refused, c.missed_cycles)
     return b"".join(
         (
             _pack_header(Kind.STATE, layout, msg.seq, msg.stamp, msg.send_ns),
             STATE_FIXED.pack(
-                c.refused, c.clamped, c.watchdog_holds, flags, msg.last_applied_seq, msg.round_trip_ns
+                *map(_u32, counts),
+                flags,
+                msg.last_applied_seq,
+                msg.round_trip_ns,
+                *(_u32(c.reasons[r]) for r in REFUSALS),
+                *map(_u32, after),
+                0,
             ),
             _vector(msg.q, layout.n, "state q"),
         )
@@ -278,13 +331,15 @@ def encode_state(layout: JointLayout, msg: StateMsg) -> bytes:
 
 def decode_state(layout: JointLayout, data: bytes) -> StateMsg:
     h = _checked_header(data, Kind.STATE, layout, STATE_FIXED.size + 8 * layout.n)
-    refused, clamped, holds, flags, last, rtt = STATE_FIXED.unpack_from(data, HEADER.size)
+    refused, clamped, holds, flags, last, rtt, *rest = STATE_FIXED.unpack_from(data, HEADER.size)
+    reasons = dict(zip(REFUSALS, rest[: len(REFUSALS)], strict=True))
+    touches, touches_refused, missed, _ = rest[len(REFUSALS) :]
     q = _read(data, HEADER.size + STATE_FIXED.size, layout.n)
     return StateMsg(
         h.seq,
         h.stamp,
         q,
-        SafetyCounters(refused, clamped, holds),
+        SafetyCounters(refused, clamped, holds, reasons, touches, touches_refused, missed),
         last,
         rtt,
         bool(flags & STATE_HOLDING),
@@ -317,8 +372,114 @@ def decode_command(layout: JointLayout, data: bytes) -> CommandMsg:
     return CommandMsg(h.seq, block[:n], block[n : 2 * n], block[2 * n :], h.stamp, h.send_ns)
 
 
+@dataclass
+class Admission:
+    """What :meth:`AcceptanceWindow.admit` decided about one command."""
+
+    command: CommandMsg | None  # None: refused
+    reason: str | None = None  # one of REFUSALS when refused
+    message: str = ""
+    answers: int | None = None  # seq of the published state it answers (even if refused for its content)
+    state_sent_ns: int | None = None  # when that state was published, robot's monotonic clock
+
+
+class AcceptanceWindow:
+    """The robot's acceptance rule (docs/protocol.md, "Accepting a command"), shared with bridges.
+
+    A command is accepted only if it answers, with that state's exact stamp, one of the ``window``
+    newest states the robot published, is newer than every command accepted before, and is well
+    formed with finite values. Everything else is refused and counted by reason in ``counters``;
+    no field value raises. A touch must answer a published state the same way (duplicates allowed).
+    """
+
+    def __init__(self, layout: JointLayout, window: int, counters: SafetyCounters | None = None) -> None:
+        self.layout = layout
+        self.window = window
+        self.counters = counters or SafetyCounters()
+        self._published: dict[int, tuple[float, int]] = {}  # seq -> (stamp, last send ns), recent states
+        self._history = max(window, TOUCH_WINDOW)
+        self.newest = -1  # seq of the newest state published
+        self.last_accepted = -1  # seq answered by the newest command accepted
+
+    def published(self, seq: int, stamp: float, send_ns: int) -> None:
+        """Record a state as sent (again, when republished: the round trip counts from the last send)."""
+        self._published[seq] = (stamp, send_ns)
+        self.newest = max(self.newest, seq)
+        for old in [s for s in self._published if s <= self.newest - self._history]:
+            del self._published[old]
+
+    def _identity(self, header: Header, duplicates: bool) -> ProtocolError | None:
+        """Whether ``header`` answers a state published recently: a command one of the newest
+        ``window`` and newer than the last accepted, a touch one of the newest TOUCH_WINDOW."""
+        seq = header.seq
+        if seq > self.newest:
+            return ProtocolError(f"seq {seq} is newer than the newest state {self.newest}", seq, "future")
+        oldest = self.newest - (TOUCH_WINDOW if duplicates else self.window)
+        if seq <= oldest or seq not in self._published or (not duplicates and seq < self.last_accepted):
+            return ProtocolError(
+                f"seq {seq} answers a state too old (newest {self.newest}, window {self.window}, "
+                f"last accepted {self.last_accepted})",
+                seq,
+                "stale",
+            )
+        if not duplicates and seq == self.last_accepted:
+            return ProtocolError(f"state {seq} was already answered", seq, "duplicate")
+        stamp = self._published[seq][0]
+        if header.stamp != stamp:  # a NaN stamp too
+            return ProtocolError(f"stamp {header.stamp!r} is not state {seq}'s ({stamp!r})", seq, "stamp")
+        return None
+
+    def admit(self, payload: bytes) -> Admission:
+        """Decide on one command, counting a refusal by its reason."""
+        try:
+            header = decode_header(payload)
+            if header.kind != Kind.COMMAND:
+                check_header(header, Kind.COMMAND, self.layout)
+            error = self._identity(header, duplicates=False)
+            if error is not None:
+                raise error
+            answers, sent = header.seq, self._published[header.seq][1]
+        except ProtocolError as exc:
+            return self._refuse(exc)
+        try:
+            msg = decode_command(self.layout, payload)
+            if not (np.isfinite(msg.q).all() and np.isfinite(msg.qdot).all() and np.isfinite(msg.tau).all()):
+                raise ProtocolError(f"command {msg.seq} has non-finite values", msg.seq, "non_finite")
+        except ProtocolError as exc:
+            refused = self._refuse(exc)
+            refused.answers, refused.state_sent_ns = answers, sent
+            return refused
+        self.last_accepted = msg.seq
+        return Admission(msg, answers=answers, state_sent_ns=sent)
+
+    def admit_touch(self, payload: bytes, links: Sequence[str]) -> TouchMsg | ProtocolError:
+        """A touch that answers a published state and names one of ``links``, or why not (counted)."""
+        try:
+            touch = decode_touch(payload)
+            error = self._identity(decode_header(payload), duplicates=True)
+            if error is not None:
+                raise error
+            if touch.link not in links:
+                raise ProtocolError(f"touch on unknown link {touch.link!r}", reason="malformed")
+        except ProtocolError as exc:
+            self.counters.touches_refused += 1
+            return exc
+        self.counters.touches += 1
+        return touch
+
+    def _refuse(self, exc: ProtocolError) -> Admission:
+        self.counters.refuse(exc.reason)
+        return Admission(None, exc.reason, str(exc))
+
+
 # -- touch -------------------------------------------------------------------------------------------
-def encode_touch(msg: TouchMsg, seq: int = 0) -> bytes:
+TOUCH_MAX_FORCE = 500.0  # N: more would not be a touch, and would make the physics diverge
+TOUCH_MAX_POINT = 2.0  # m from the link origin
+TOUCH_MAX_DURATION = 600.0  # s
+
+
+def encode_touch(msg: TouchMsg, seq: int = 0, stamp: float = 0.0) -> bytes:
+    """``seq`` and ``stamp``: of a state the robot published (the acceptance rule)."""
     name = msg.link.encode()
     if not name or len(name) > 0xFFFF:
         raise ProtocolError(f"touch link name of {len(name)} bytes (1..65535 allowed)")
@@ -327,7 +488,7 @@ def encode_touch(msg: TouchMsg, seq: int = 0) -> bytes:
     if point.shape != (3,) or force.shape != (3,):
         raise ProtocolError("touch point and force must have 3 components each")
     fixed = TOUCH_FIXED.pack(*point, *force, msg.duration, msg.ramp, len(name))
-    return _pack_header(Kind.TOUCH, None, seq, 0.0, 0) + fixed + name
+    return _pack_header(Kind.TOUCH, None, seq, stamp, 0) + fixed + name
 
 
 def decode_touch(data: bytes) -> TouchMsg:
@@ -343,9 +504,18 @@ def decode_touch(data: bytes) -> TouchMsg:
     except UnicodeDecodeError:
         raise ProtocolError("touch link name is not UTF-8", h.seq) from None
     duration, ramp = values[6], values[7]
-    if not all(math.isfinite(v) for v in values) or duration <= 0 or ramp < 0:
-        raise ProtocolError(f"touch on {link!r}: non-finite values or non-positive duration", h.seq)
-    return TouchMsg(link, np.array(values[0:3]), np.array(values[3:6]), duration, ramp)
+    point, force = np.array(values[0:3]), np.array(values[3:6])
+    if not all(math.isfinite(v) for v in values) or not 0 < duration <= TOUCH_MAX_DURATION:
+        raise ProtocolError(
+            f"touch on {link!r}: non-finite values or duration outside (0, {TOUCH_MAX_DURATION}] s", h.seq
+        )
+    if not 0 <= 2 * ramp <= duration:
+        raise ProtocolError(f"touch on {link!r}: ramp {ramp} s in and out exceeds the duration", h.seq)
+    if np.linalg.norm(force) > TOUCH_MAX_FORCE or np.linalg.norm(point) > TOUCH_MAX_POINT:
+        raise ProtocolError(
+            f"touch on {link!r}: force above {TOUCH_MAX_FORCE} N or point beyond {TOUCH_MAX_POINT} m", h.seq
+        )
+    return TouchMsg(link, point, force, duration, ramp)
 
 
 # -- truth -------------------------------------------------------------------------------------------
@@ -418,16 +588,50 @@ def decode_truth(layout: JointLayout, links: JointLayout, data: bytes) -> TruthM
 
 # -- info --------------------------------------------------------------------------------------------
 @dataclass
+class InfoLimits:
+    """Per joint, in ``Info.joints`` order: what the robot clamps commands into (position) and what its
+    actuators can do. Units rad, rad/s, N·m; ``inf`` (JSON ``null``) where there is no limit."""
+
+    lower: list[float]
+    upper: list[float]
+    velocity: list[float]
+    effort: list[float]
+
+    def to_dict(self) -> dict[str, list[float | None]]:
+        return {k: [v if math.isfinite(v) else None for v in getattr(self, k)] for k in _LIMIT_KEYS}
+
+    @classmethod
+    def from_dict(cls, data: Any, n: int) -> InfoLimits:
+        if not isinstance(data, dict):
+            raise ValueError("limits is not an object")
+        values: dict[str, list[float]] = {}
+        for key in _LIMIT_KEYS:
+            column = data[key]
+            if not isinstance(column, list) or len(column) != n:
+                raise ValueError(f"limits.{key} must list one value per joint ({n})")
+            values[key] = [math.inf if v is None else float(v) for v in column]
+        if any(math.isnan(v) for column in values.values() for v in column):
+            raise ValueError("limits contain NaN")
+        return cls(**values)
+
+
+_LIMIT_KEYS = ("lower", "upper", "velocity", "effort")
+
+
+@dataclass
 class Info:
     """The robot process's self-description, the reply to a query on ``taskqp/<robot>/info``."""
 
     robot: str
     joints: list[str]
-    control_dt: float
+    control_dt: float  # s, the robot's cycle
     clock: str  # "lockstep" or "realtime"
     links: list[str] = field(default_factory=list)  # what truth entries index; the links one can touch
     physics_dt: float | None = None
-    watchdog_cycles: int | None = None
+    watchdog_cycles: int | None = None  # the watchdog holds after watchdog_cycles × control_dt s of silence
+    limits: InfoLimits | None = None
+    latency_cycles: int | None = None  # the answer to state k is used during cycle k + latency_cycles
+    command_window: int = COMMAND_WINDOW  # realtime: commands must answer one of this many newest states
     protocol: int = PROTOCOL_VERSION
 
     def to_json(self) -> bytes:
@@ -440,6 +644,9 @@ class Info:
             "physics_dt": self.physics_dt,
             "clock": self.clock,
             "watchdog_cycles": self.watchdog_cycles,
+            "latency_cycles": self.latency_cycles,
+            "command_window": self.command_window,
+            "limits": self.limits.to_dict() if self.limits is not None else None,
             "links": self.links,
         }
         return json.dumps(data).encode()
@@ -454,14 +661,19 @@ class Info:
                 raise ProtocolError(
                     f"protocol version {data.get('protocol')} received, {PROTOCOL_VERSION} expected"
                 )
+            joints = [str(j) for j in data["joints"]]
+            limits = data.get("limits")
             info = cls(
                 robot=str(data["robot"]),
-                joints=[str(j) for j in data["joints"]],
+                joints=joints,
                 control_dt=float(data["control_dt"]),
                 clock=str(data["clock"]),
                 links=[str(x) for x in data.get("links", [])],
                 physics_dt=data.get("physics_dt"),
                 watchdog_cycles=data.get("watchdog_cycles"),
+                limits=InfoLimits.from_dict(limits, len(joints)) if limits is not None else None,
+                latency_cycles=data.get("latency_cycles"),
+                command_window=int(data.get("command_window", COMMAND_WINDOW)),
                 protocol=int(data["protocol"]),
             )
         except ProtocolError:

@@ -26,7 +26,15 @@ def _state(n: int = len(JOINTS)) -> p.StateMsg:
         seq=41,
         stamp=0.492,
         q=np.linspace(-1, 1, n),
-        counters=p.SafetyCounters(3, 2, 1),
+        counters=p.SafetyCounters(
+            11,
+            2,
+            1,
+            dict(p.SafetyCounters().reasons, joints=5, stale=6),
+            touches=7,
+            touches_refused=8,
+            missed_cycles=9,
+        ),
         last_applied_seq=40,
         round_trip_ns=81_000,
         holding=True,
@@ -49,10 +57,10 @@ def _command(n: int = len(JOINTS)) -> p.CommandMsg:
 
 def test_header_is_40_bytes_and_sizes_match_the_docs(layout: p.JointLayout) -> None:
     assert p.HEADER.size == 40
-    assert len(p.encode_state(layout, _state())) == p.state_size(4) == 40 + 32 + 8 * 4
+    assert len(p.encode_state(layout, _state())) == p.state_size(4) == 40 + 88 + 8 * 4
     assert len(p.encode_command(layout, _command())) == p.command_size(4) == 40 + 24 * 4
     # Pepper's 15 controlled joints
-    assert p.state_size(15) == 192 and p.command_size(15) == 400
+    assert p.state_size(15) == 248 and p.command_size(15) == 400
 
 
 def test_header_fields_at_documented_offsets(layout: p.JointLayout) -> None:
@@ -64,14 +72,19 @@ def test_header_fields_at_documented_offsets(layout: p.JointLayout) -> None:
     assert struct.unpack_from("<I", data, 12)[0] == p.names_hash(JOINTS)
     assert struct.unpack_from("<Qdq", data, 16) == (41, 0.492, 123)
     assert struct.unpack_from("<IIIIqq", data, 40) == (
-        3,
+        11,
         2,
         1,
         p.STATE_HOLDING | p.STATE_LOCKSTEP,
         40,
         81_000,
     )
-    np.testing.assert_array_equal(np.frombuffer(data, "<f8", offset=72), np.linspace(-1, 1, 4))
+    reasons = struct.unpack_from("<10I", data, 72)
+    assert (
+        reasons == tuple(_state().counters.reasons[r] for r in p.REFUSALS) == (0, 0, 5, 0, 0, 6, 0, 0, 0, 0)
+    )
+    assert struct.unpack_from("<4I", data, 112) == (7, 8, 9, 0)  # touches, touches refused, missed, reserved
+    np.testing.assert_array_equal(np.frombuffer(data, "<f8", offset=128), np.linspace(-1, 1, 4))
 
 
 def test_state_round_trip(layout: p.JointLayout) -> None:
@@ -80,7 +93,7 @@ def test_state_round_trip(layout: p.JointLayout) -> None:
     assert (got.seq, got.stamp, got.counters, got.last_applied_seq, got.round_trip_ns) == (
         41,
         0.492,
-        p.SafetyCounters(3, 2, 1),
+        sent.counters,
         40,
         81_000,
     )
@@ -114,10 +127,20 @@ def test_touch_round_trip() -> None:
     np.testing.assert_array_equal(got.force, sent.force)
 
 
-@pytest.mark.parametrize("duration", [0.0, -1.0, float("nan")])
-def test_touch_with_bad_duration_is_refused(duration: float) -> None:
-    data = p.encode_touch(p.TouchMsg("Head", np.zeros(3), np.ones(3), duration))
-    with pytest.raises(InterfaceError, match="non-positive duration"):
+@pytest.mark.parametrize(
+    ("duration", "ramp", "force", "message"),
+    [
+        (0.0, 0.0, 1.0, r"duration outside \(0, 600.0\] s"),
+        (-1.0, 0.0, 1.0, "duration outside"),
+        (float("nan"), 0.0, 1.0, "non-finite"),
+        (1e9, 0.0, 1.0, "duration outside"),
+        (1.0, 0.6, 1.0, "ramp 0.6 s in and out exceeds the duration"),  # crashed the robot process before
+        (1.0, 0.0, 1e6, "force above 500.0 N"),
+    ],
+)
+def test_touch_with_bad_values_is_refused(duration: float, ramp: float, force: float, message: str) -> None:
+    data = p.encode_touch(p.TouchMsg("Head", np.zeros(3), np.array([0, 0, force]), duration, ramp))
+    with pytest.raises(InterfaceError, match=message):
         p.decode_touch(data)
 
 
@@ -144,10 +167,10 @@ def test_truth_round_trip_sends_only_links_under_force(layout: p.JointLayout) ->
 
 def test_wrong_version_is_refused_with_both_numbers(layout: p.JointLayout) -> None:
     data = bytearray(p.encode_state(layout, _state()))
-    struct.pack_into("<H", data, 4, 2)
-    with pytest.raises(InterfaceError, match="protocol version 2 received, 1 expected") as err:
+    struct.pack_into("<H", data, 4, 1)
+    with pytest.raises(InterfaceError, match="protocol version 1 received, 2 expected") as err:
         p.decode_state(layout, bytes(data))
-    assert isinstance(err.value, p.ProtocolError) and err.value.seq == 41
+    assert isinstance(err.value, p.ProtocolError) and err.value.seq == 41 and err.value.reason == "version"
 
 
 def test_other_joint_order_is_refused(layout: p.JointLayout) -> None:
@@ -234,10 +257,10 @@ def test_info_round_trip_and_checks(layout: p.JointLayout) -> None:
 
 def test_info_from_another_protocol_version_is_refused() -> None:
     data = json.loads(_info().to_json())
-    data["protocol"] = 2
-    with pytest.raises(InterfaceError, match="protocol version 2 received, 1 expected"):
-        p.Info.from_json(json.dumps(data).encode())
     data["protocol"] = 1
+    with pytest.raises(InterfaceError, match="protocol version 1 received, 2 expected"):
+        p.Info.from_json(json.dumps(data).encode())
+    data["protocol"] = 2
     data["joint_hash"] = 0
     with pytest.raises(InterfaceError, match="joint_hash does not match"):
         p.Info.from_json(json.dumps(data).encode())

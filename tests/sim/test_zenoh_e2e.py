@@ -140,30 +140,32 @@ def test_refused_and_clamped_commands_are_counted(spawn_robot: Spawn, connect: C
 
     nan = q0.copy()
     nan[JOINTS.index("HeadYaw")] = np.nan
-    s1 = hold(interface, s0, nan)
+    s1 = hold(interface, s0, nan)  # answered, refused: the robot holds for the cycle
     assert (s1.extra["refused"], s1.extra["last_applied_seq"], s1.extra["holding"]) == (1, -1, True)
 
-    # a controller with one joint missing, and one speaking another protocol version
+    # a controller with one joint missing, one speaking another protocol version, one with a wrong stamp
     session = open_session("controller", endpoint=proc.endpoint)
     try:
         rogue = session.declare_publisher(p.Keys("pepper").command)
         short = p.JointLayout(JOINTS[:-1])
-        rogue.put(p.encode_command(short, p.CommandMsg(s1.seq, q0[:-1], zeros[:-1], zeros[:-1])))
-        s2 = interface.read()
-        future = bytearray(p.encode_command(layout, p.CommandMsg(s2.seq, q0 + 0.3, zeros, zeros)))
-        future[4] = 2
-        rogue.put(bytes(future))
-        s3 = interface.read()
+        rogue.put(p.encode_command(short, p.CommandMsg(s1.seq, q0[:-1], zeros[:-1], zeros[:-1], s1.stamp)))
+        s2 = interface.read()  # that one named state 1 with its stamp: it ended the wait, refused
+        old = bytearray(p.encode_command(layout, p.CommandMsg(s2.seq, q0 + 0.3, zeros, zeros, s2.stamp)))
+        old[4] = 1
+        rogue.put(bytes(old))
+        rogue.put(p.encode_command(layout, p.CommandMsg(s2.seq, q0 + 0.3, zeros, zeros, s2.stamp + 1)))
+        time.sleep(0.3)  # not answers: the robot still waits for one (and republishes state 2)
     finally:
         session.close()
-    assert (s3.extra["refused"], s3.extra["last_applied_seq"], s3.extra["clamped"]) == (3, -1, 0)
-    np.testing.assert_allclose(s3.q, q0, atol=0.5 * DEG)  # never applied: still where it started
-
     beyond = q0.copy()
     beyond[JOINTS.index("HeadYaw")] = 10.0  # rad, far past the limit
-    s4 = hold(interface, s3, beyond)
-    assert (s4.extra["refused"], s4.extra["clamped"], s4.extra["last_applied_seq"]) == (3, 1, s3.seq)
-    assert not s4.extra["holding"]
+    s3 = hold(interface, s2, beyond)
+    assert s3.seq == s2.seq + 1
+    refusals = {k: v for k, v in s3.extra["refusals"].items() if v}
+    assert refusals == {"non_finite": 1, "joints": 1, "version": 1, "stamp": 1}, refusals
+    assert (s3.extra["refused"], s3.extra["clamped"], s3.extra["last_applied_seq"]) == (4, 1, s2.seq)
+    assert not s3.extra["holding"]
+    np.testing.assert_allclose(s2.q, q0, atol=0.5 * DEG)  # nothing refused was applied
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["kill", "term"])

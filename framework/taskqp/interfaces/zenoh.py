@@ -4,13 +4,16 @@
 protocol version, joint order or control period differs from the controller's, then waits for the
 first state. ``read`` blocks until the robot's next state: the robot drives the clock. It raises
 :class:`~taskqp.errors.InterfaceError` when no state arrives within ``timeout`` or when the robot's
-liveliness token disappears, so a stopped robot process never hangs the controller.
+liveliness token disappears, so a stopped robot process never hangs the controller; with
+``on_robot_lost: wait`` it says so in one line instead and waits for the robot process to come back,
+then returns its first state flagged ``extra["resumed"]`` (the controller restarts from it).
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
+import sys
 import threading
 import time
 from typing import Annotated, Any, Literal
@@ -55,6 +58,9 @@ class ZenohInterface(RobotInterface):
         # Also read the simulator's ground truth and log it (interface.truth.*): for evaluating
         # observers against what really happened. The controller's tasks never see it.
         truth: bool = False
+        # When the robot process leaves or stops publishing: raise (the run exits with one line), or
+        # say so in one line and wait for it to come back, then resume from its new state.
+        on_robot_lost: Literal["exit", "wait"] = "exit"
 
     def __init__(self, config: InterfaceConfig, joint_names: list[str], timestep: float, robot: Any) -> None:
         super().__init__(config, joint_names, timestep, robot)
@@ -75,8 +81,13 @@ class ZenohInterface(RobotInterface):
         # that state is answered.
         self._pending: Sensors | None = None
         self._last_seq = -1
-        self._last_stamp = 0.0
+        self._stamps: dict[int, float] = {}  # seq -> stamp of the states returned lately (commands echo it)
         self._skipped = 0
+
+    @property
+    def latency_cycles(self) -> int | None:
+        """Cycles between a state and the cycle that uses its answer, as the robot's ``info`` says."""
+        return self.info.latency_cycles if self.info is not None else None
 
     # -- lifecycle -----------------------------------------------------------------------------------
     def start(self, initial_q: np.ndarray) -> Sensors:
@@ -92,16 +103,8 @@ class ZenohInterface(RobotInterface):
             if self.cfg.truth:  # before the first state, so that truth 0 is not missed
                 self._truths = s.declare_subscriber(k.truth, zenoh.handlers.RingChannel(64))
             threading.Thread(target=self._wake, name="taskqp-zenoh-wake", daemon=True).start()
-            info = query_info(s, k, self.cfg.connect_timeout)
-            if info is None:
-                where = self.cfg.endpoint if explicit else self.cfg.zenoh_config
-                raise InterfaceError(
-                    f"no robot process answered on {k.info} within {self.cfg.connect_timeout} s "
-                    f"({where}); start one with `taskqp sim {k.robot}`"
-                )
-            info.check(self.layout, self.timestep)
-            self.info = info
-            self._links = p.JointLayout(info.links)
+            self._where = self.cfg.endpoint if explicit else self.cfg.zenoh_config
+            self._connect(self.cfg.connect_timeout)
             # history: a token declared before this subscriber is reported too (a plain query can miss it)
             s.liveliness().declare_subscriber(k.alive_robot, self._on_robot_alive, history=True)
             self._publisher = s.declare_publisher(
@@ -115,13 +118,54 @@ class ZenohInterface(RobotInterface):
             raise
         return self._pending
 
+    def _connect(self, timeout: float | None) -> None:
+        """Ask the robot for its info (until ``timeout`` s, forever if None) and check it."""
+        assert self._session is not None
+        info = None
+        while info is None:
+            info = query_info(self._session, self.keys, timeout if timeout is not None else 1.0)
+            if info is None and timeout is not None:
+                raise InterfaceError(
+                    f"no robot process answered on {self.keys.info} within {timeout} s "
+                    f"({self._where}); start one with `taskqp sim {self.keys.robot}`"
+                )
+            if self._closed.is_set():
+                raise InterfaceError("zenoh interface stopped while waiting for the robot process")
+        info.check(self.layout, self.timestep)
+        self.info = info
+        self._links = p.JointLayout(info.links)
+
     def read(self) -> Sensors:
         if self._session is None:
             raise InterfaceError("zenoh interface: read() before start() or after stop()")
         if self._pending is not None:
             sensors, self._pending = self._pending, None
             return self._received(self._newest(sensors))
-        return self._received(self._newest(self._next(self.cfg.timeout)))
+        try:
+            return self._received(self._newest(self._next(self.cfg.timeout)))
+        except InterfaceError as exc:
+            if self.cfg.on_robot_lost == "exit" or isinstance(exc, p.ProtocolError):
+                raise
+            return self._received(self._resume(exc))
+
+    def _resume(self, lost: InterfaceError) -> Sensors:
+        """Say that the robot is lost, wait for a robot process to serve again, return its first state."""
+        print(
+            f"taskqp: {lost}; waiting for it to come back (on_robot_lost: wait)", file=sys.stderr, flush=True
+        )
+        self._connect(None)  # the same checks as at start: a different robot is refused
+        self._robot_left = False
+        self._last_seq = -1  # a new process counts from 0
+        while True:
+            try:
+                sensors = self._next(self.cfg.timeout)
+                break
+            except InterfaceError:
+                if self._closed.is_set():
+                    raise
+        print(f"taskqp: robot process on {self.keys.prefix} is back at cycle {sensors.seq}", file=sys.stderr)
+        sensors.extra["resumed"] = True
+        return sensors
 
     def _received(self, sensors: Sensors, truth_wait: float = _TRUTH_WAIT) -> Sensors:
         """Remember ``sensors`` for the log, with the ground truth of the same cycle when asked."""
@@ -165,8 +209,10 @@ class ZenohInterface(RobotInterface):
             "refused": float(extra["refused"]),
             "clamped": float(extra["clamped"]),
             "watchdog_holds": float(extra["watchdog_holds"]),
+            "missed_cycles": float(extra["missed_cycles"]),
             "latency_us": extra["latency_ns"] * 1e-3,
         }
+        values.update({f"refused.{reason}": float(n) for reason, n in extra["refusals"].items()})
         if self.cfg.truth:
             values.update(self._truth_values())
         return values
@@ -175,7 +221,8 @@ class ZenohInterface(RobotInterface):
         if self._session is None:
             raise InterfaceError("zenoh interface: write() before start() or after stop()")
         self._pending = None
-        msg = p.CommandMsg(command.seq, command.q, command.qdot, command.tau, self._last_stamp)
+        stamp = self._stamps.get(command.seq, math.nan)  # not a state we returned: the robot refuses it
+        msg = p.CommandMsg(command.seq, command.q, command.qdot, command.tau, stamp)
         try:
             self._publisher.put(p.encode_command(self.layout, msg))
         except zenoh.ZError as exc:
@@ -214,12 +261,17 @@ class ZenohInterface(RobotInterface):
         msg = p.decode_state(self.layout, payload)
         if msg.seq <= self._last_seq:
             return None
-        self._last_seq, self._last_stamp = msg.seq, msg.stamp
+        self._last_seq = msg.seq
+        self._stamps[msg.seq] = msg.stamp
+        for old in [s for s in self._stamps if s < msg.seq - p.TOUCH_WINDOW]:
+            del self._stamps[old]
         c = msg.counters
         extra = {
             "refused": c.refused,
+            "refusals": dict(c.reasons),
             "clamped": c.clamped,
             "watchdog_holds": c.watchdog_holds,
+            "missed_cycles": c.missed_cycles,
             "last_applied_seq": msg.last_applied_seq,
             "round_trip_ns": msg.round_trip_ns,
             "holding": msg.holding,

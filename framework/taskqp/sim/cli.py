@@ -118,6 +118,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         print(f"taskqp sim: not recording: {problem}", file=sys.stderr, flush=True)
         del os.environ["MUJOCO_GL"]  # physics needs no GL: import MuJoCo without the broken backend
         args.record = None
+    from taskqp.robot.model import RobotModel
     from taskqp.robot.module import load_robot_module
     from taskqp.sim.config import SimConfig
     from taskqp.sim.process import ProcessOptions, RobotProcess, install_signal_handlers
@@ -139,7 +140,10 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     try:
         lower, upper = robot.sim_model.lower, robot.sim_model.upper
         initial = np.clip([module.default_posture.get(n, 0.0) for n in robot.joint_names], lower, upper)
-        process = RobotProcess(robot, module.name, session, options, recorder, initial_q=initial)
+        velocity = RobotModel(module).limits.velocity  # MuJoCo has no velocity limit: the URDF's
+        process = RobotProcess(
+            robot, module.name, session, options, recorder, initial_q=initial, velocity=velocity
+        )
         install_signal_handlers(process)
         process.run()
     finally:
@@ -170,9 +174,10 @@ def _cmd_touch(args: argparse.Namespace) -> int:
         )
     keys = p.Keys(args.robot)
     msg = p.TouchMsg(args.link, np.array(args.point), np.array(args.force), args.duration, args.ramp)
-    data = p.encode_touch(msg)
+    p.encode_touch(msg)  # the message's own checks, before connecting
     session = open_session("controller", args.zenoh_config, port=args.port)
     try:
+        states = session.declare_subscriber(keys.state, zenoh.handlers.RingChannel(1))
         info = query_info(session, keys, args.timeout)
         if info is None:
             raise InterfaceError(f"no robot process answered on {keys.info} within {args.timeout} s")
@@ -180,10 +185,17 @@ def _cmd_touch(args: argparse.Namespace) -> int:
             raise ConfigError(
                 f"unknown link {args.link!r} (robot {info.robot!r} has: {', '.join(info.links)})"
             )
+        # A touch answers a state the robot published (docs/protocol.md): take the newest.
+        deadline = time.monotonic() + args.timeout
+        while (sample := states.try_recv()) is None:
+            if time.monotonic() > deadline:
+                raise InterfaceError(f"no state on {keys.state} within {args.timeout} s")
+            time.sleep(0.005)
+        state = p.decode_state(p.JointLayout(info.joints), sample.payload.to_bytes())
         publisher = session.declare_publisher(
             keys.touch, express=True, congestion_control=zenoh.CongestionControl.BLOCK
         )
-        publisher.put(data)
+        publisher.put(p.encode_touch(msg, state.seq, state.stamp))
         time.sleep(0.05)  # let the sample leave before the session closes
     finally:
         session.close()

@@ -6,16 +6,18 @@ Two clocks:
   robot advances only when the controller answers, so a run is deterministic for a given seed and as
   fast as both ends allow. While nobody answers, state k is published again every ``idle_period`` s,
   so it does not matter which end starts first.
-* **realtime** — a wall-clock cycle of ``control_dt``; the latest valid command wins; a cycle without
-  a new one repeats the last (as Pepper's DCM does), and after ``watchdog_cycles`` such cycles the
-  watchdog declares a hold (state flag, counter) until a valid command arrives.
+* **realtime** — a wall-clock cycle of ``control_dt``; the newest accepted command wins; a cycle
+  without a new one repeats the last (as Pepper's DCM does), and after ``watchdog_cycles × control_dt``
+  s of wall time without one, or as soon as the last controller's liveliness token goes, the robot
+  declares a hold (state flag, counter) until a command is accepted again.
 
 Holding always means keeping the last applied command as the reference, or the reset posture before
 the first one; re-targeting to the measured position instead would let gravity sag accumulate.
 
-Both go through the same safety layer: commands that are malformed, non-finite, of the wrong length,
-protocol version or joint order are refused (never applied) and counted; commands outside the joint
-limits are clamped and counted. The counters travel in every state message.
+Both go through the same safety layer: :class:`taskqp.protocol.AcceptanceWindow` refuses (never
+applies) and counts by reason every command that does not answer a state just published or is not
+well formed; commands outside the joint limits are clamped and counted. The counters travel in every
+state message.
 
 Run it with ``taskqp sim ROBOT`` (or ``python -m taskqp.sim.process ROBOT``).
 """
@@ -61,29 +63,27 @@ class ProcessOptions:
     idle_period: float = 0.1  # s, lockstep: republish the unanswered state this often
 
 
-class _CommandGate:
-    """The safety layer: decides what reaches the robot, and counts what it refused or changed."""
+_MAX_QUEUED = 64  # realtime: commands kept between two ticks; more are refused as "overflow"
 
-    def __init__(self, layout: p.JointLayout, lower: np.ndarray, upper: np.ndarray) -> None:
-        self.layout = layout
+
+class _CommandGate:
+    """The safety layer: the acceptance rule, then the joint limits; counts what it refused or changed."""
+
+    def __init__(self, layout: p.JointLayout, lower: np.ndarray, upper: np.ndarray, window: int) -> None:
+        self.window = p.AcceptanceWindow(layout, window)
+        self.counters = self.window.counters
         self.lower = lower
         self.upper = upper
-        self.counters = p.SafetyCounters()
 
-    def admit(self, payload: bytes) -> tuple[int | None, np.ndarray | None, str | None]:
-        """(seq answered or None if unreadable, clamped q or None if refused, reason if refused)."""
-        try:
-            msg = p.decode_command(self.layout, payload)
-        except p.ProtocolError as exc:
-            self.counters.refused += 1
-            return exc.seq, None, str(exc)
-        if not (np.isfinite(msg.q).all() and np.isfinite(msg.qdot).all() and np.isfinite(msg.tau).all()):
-            self.counters.refused += 1
-            return msg.seq, None, f"command {msg.seq} has non-finite values"
-        q = np.clip(msg.q, self.lower, self.upper)
-        if not np.array_equal(q, msg.q):
+    def admit(self, payload: bytes) -> tuple[p.Admission, np.ndarray | None]:
+        """The decision, and the clamped q to apply (None if refused)."""
+        admission = self.window.admit(payload)
+        if admission.command is None:
+            return admission, None
+        q = np.clip(admission.command.q, self.lower, self.upper)
+        if not np.array_equal(q, admission.command.q):
             self.counters.clamped += 1
-        return msg.seq, q, None
+        return admission, q
 
 
 class RobotProcess:
@@ -98,15 +98,22 @@ class RobotProcess:
         recorder: FrameSink | None = None,
         log: bool = True,
         initial_q: np.ndarray | None = None,
+        velocity: np.ndarray | None = None,
     ) -> None:
-        """``initial_q``: the reference the robot was reset to (held until the first command)."""
+        """``initial_q``: the reference the robot was reset to (held until the first command);
+        ``velocity``: rad/s, the joint velocity limits ``info`` reports (the robot module's; inf if None)."""
+        if velocity is None:
+            velocity = np.full(len(robot.joint_names), np.inf)
         self.robot = robot
         self.options = options or ProcessOptions()
         self.keys = p.Keys(name)
         self.layout = p.JointLayout(robot.joint_names)
         bodies = robot.sim_model.link_bodies
         self.links = p.JointLayout(sorted(bodies, key=bodies.__getitem__))
-        self.gate = _CommandGate(self.layout, robot.sim_model.lower, robot.sim_model.upper)
+        sm = robot.sim_model
+        # lockstep: the awaited state is the only one a command may answer
+        window = 1 if self.options.clock == "lockstep" else p.COMMAND_WINDOW
+        self.gate = _CommandGate(self.layout, sm.lower, sm.upper, window)
         self.info = p.Info(
             robot=name,
             joints=list(robot.joint_names),
@@ -115,15 +122,19 @@ class RobotProcess:
             links=list(self.links.names),
             physics_dt=robot.physics_dt,
             watchdog_cycles=robot.config.watchdog_cycles,
+            limits=p.InfoLimits(list(sm.lower), list(sm.upper), list(velocity), list(sm.effort)),
+            latency_cycles=robot.config.latency_cycles,
+            command_window=window,
         )
         self._session = session
         self._recorder = recorder
         self._log = log
         self._stop = threading.Event()
         self._finished = threading.Event()
-        self._touches: queue.SimpleQueue[p.TouchMsg] = queue.SimpleQueue()
-        self._arrivals: queue.SimpleQueue[tuple[int, bytes]] = queue.SimpleQueue()  # realtime commands
-        self._sent_ns: deque[tuple[int, int]] = deque(maxlen=8)  # (seq, send ns) of recent states
+        self._touches: queue.SimpleQueue[bytes] = queue.SimpleQueue()  # admitted by the loop's thread
+        self._arrivals: deque[tuple[int, bytes]] = deque()  # realtime commands: (arrival ns, payload)
+        self._overflow = 0  # realtime commands dropped because _MAX_QUEUED were waiting
+        self._controllers = 0  # liveliness tokens of controllers present
         self._last_applied = -1
         self._round_trip = -1
         self._holding = False
@@ -203,56 +214,55 @@ class RobotProcess:
 
     # -- zenoh callbacks (zenoh threads; they only hand over to the loop) -------------------------------
     def _on_command(self, sample: zenoh.Sample) -> None:
-        self._arrivals.put((time.monotonic_ns(), sample.payload.to_bytes()))
+        if len(self._arrivals) >= _MAX_QUEUED:  # a flood must not grow memory; counted at the next tick
+            self._overflow += 1
+            return
+        self._arrivals.append((time.monotonic_ns(), sample.payload.to_bytes()))
 
     def _on_touch(self, sample: zenoh.Sample) -> None:
-        try:
-            touch = p.decode_touch(sample.payload.to_bytes())
-        except p.ProtocolError as exc:
-            self._say(f"touch refused: {exc}")
-            return
-        if touch.link not in self.links.names:
-            self._say(f"touch refused: unknown link {touch.link!r}")
-            return
-        self._touches.put(touch)
+        if self._touches.qsize() < _MAX_QUEUED:
+            self._touches.put(sample.payload.to_bytes())
 
     def _on_info(self, query: zenoh.Query) -> None:
         query.reply(self.keys.info, self.info.to_json())
 
     def _on_controller(self, sample: zenoh.Sample) -> None:
-        verb = "connected" if sample.kind == zenoh.SampleKind.PUT else "left"
-        self._say(f"controller {verb}")
+        joined = sample.kind == zenoh.SampleKind.PUT
+        self._controllers = max(0, self._controllers + (1 if joined else -1))
+        self._say(f"controller {'connected' if joined else 'left'}")
 
     # -- the loop ------------------------------------------------------------------------------------
     def _publish(self) -> None:
         r = self.robot
-        now = time.monotonic_ns()
-        state = p.StateMsg(
-            r.cycle,
-            r.time,
-            r.encoders(),
-            self.gate.counters,
-            self._last_applied,
-            self._round_trip,
-            self._holding,
-            self.options.clock == "lockstep",
-            now,
-        )
+        self._state = p.StateMsg(r.cycle, r.time, r.encoders(), lockstep=self.options.clock == "lockstep")
         self._published = r.cycle  # the newest state sent (lockstep may have simulated one cycle more)
-        self._last_state = p.encode_state(self.layout, state)
-        self._state_pub.put(self._last_state)
-        self._sent_ns.append((r.cycle, now))
+        self._put_state()
         self._last_truth = None
         if not _matching(self._truth_pub):
             return  # nobody listens: spare the ~40 µs of contact forces
         t = r.truth()
+        now = time.monotonic_ns()
         truth = p.TruthMsg(t.cycle, t.time, t.q, t.motor_q, t.qdot, t.tau, t.external, t.contacts, now)
         self._last_truth = p.encode_truth(self.layout, self.links, truth)
         self._truth_pub.put(self._last_truth)
 
+    def _put_state(self) -> None:
+        """Send the current state with the counters as they are now."""
+        s = self._state
+        s.counters, s.last_applied_seq, s.round_trip_ns = (
+            self.gate.counters,
+            self._last_applied,
+            self._round_trip,
+        )
+        s.holding, s.send_ns = self._holding, time.monotonic_ns()
+        self._state_pub.put(p.encode_state(self.layout, s))
+        self.gate.window.published(s.seq, s.stamp, s.send_ns)
+
     def _republish(self) -> None:
-        """The state still awaiting its answer, again (and its truth), for a controller joining late."""
-        self._state_pub.put(self._last_state)
+        """The state still awaiting its answer, again (and its truth), for a controller joining late;
+        its counters are the current ones."""
+        self._take_touches()
+        self._put_state()
         if self._last_truth is not None:
             self._truth_pub.put(self._last_truth)
         elif _matching(self._truth_pub) and self.robot.cycle == self._published:
@@ -265,13 +275,21 @@ class RobotProcess:
         self.robot.command(q)
         self._advance()
 
-    def _advance(self) -> None:
+    def _take_touches(self) -> None:
+        """Admit the touches received (they must answer a published state) and start them now."""
         while True:
             try:
-                touch = self._touches.get_nowait()
+                payload = self._touches.get_nowait()
             except queue.Empty:
-                break
+                return
+            touch = self.gate.window.admit_touch(payload, self.links.names)
+            if isinstance(touch, p.ProtocolError):
+                self._say(f"touch refused ({self.gate.counters.touches_refused} so far): {touch}")
+                continue
             self.robot.apply_touch(touch.link, touch.point, touch.force, touch.duration, touch.ramp)
+
+    def _advance(self) -> None:
+        self._take_touches()
         self.robot.advance()
         if self._recorder is not None:
             try:
@@ -285,14 +303,15 @@ class RobotProcess:
                 self._recorder = None
 
     def _admit(self, received_ns: int, payload: bytes) -> tuple[int | None, np.ndarray | None]:
-        seq, q, reason = self.gate.admit(payload)
-        refused = self.gate.counters.refused
-        if reason is not None and (refused <= 3 or refused % 1000 == 0):  # a broken controller must not flood
-            self._say(f"command refused ({refused} so far): {reason}")
-        elif seq is not None:
-            sent = next((ns for s, ns in self._sent_ns if s == seq), None)
-            self._round_trip = received_ns - sent if sent is not None else -1
-        return seq, q
+        """(seq of the published state the command answers, or None; the q to apply, or None)."""
+        admission, q = self.gate.admit(payload)
+        if admission.reason is not None:
+            count = self.gate.counters.reasons[admission.reason]
+            if count <= 3 or count % 1000 == 0:  # a broken controller must not flood the log
+                self._say(f"command refused ({admission.reason}: {count} so far): {admission.message}")
+        elif admission.state_sent_ns is not None:
+            self._round_trip = received_ns - admission.state_sent_ns
+        return admission.answers, q
 
     def _wake(self) -> None:
         """Thread: an empty local sample on the command key every idle period, so that the blocking
@@ -331,13 +350,14 @@ class RobotProcess:
             payload = self._command_channel.recv().payload.to_bytes()
             received_ns = time.monotonic_ns()
             if not payload:  # the waker: nobody answered (yet), say it again for a controller joining late
+                self._take_touches()
                 if time.monotonic() - last_publish >= idle:
                     self._republish()
                     last_publish = time.monotonic()
                 continue
             seq, q = self._admit(received_ns, payload)
             if seq != awaiting:
-                continue  # stale or unreadable: still waiting for the answer to this cycle
+                continue  # not an answer to this cycle (refused, counted): still waiting for it
             # A refused answer still ends the wait (the controller waits for the next state); hold instead.
             if q is not None:
                 self._last_applied = seq
@@ -354,26 +374,34 @@ class RobotProcess:
 
     def _run_realtime(self) -> None:
         dt = self.robot.control_dt
-        watchdog = self.robot.config.watchdog_cycles
-        last_valid_cycle: int | None = None
+        watchdog_ns = round(self.robot.config.watchdog_cycles * dt * 1e9)  # wall time, not cycles
+        counters = self.gate.counters
+        last_valid_ns: int | None = None
         command = self._hold_q
         self._publish()
-        tick = time.perf_counter() + dt
+        start = time.perf_counter()
+        tick = 1  # ticks at start + k·dt: the schedule never drifts, whatever a cycle costs
         while not self._done():
-            _sleep_until(tick)
-            tick += dt
-            if time.perf_counter() > tick:  # a whole cycle lost (machine stalled): restart the schedule
-                tick = time.perf_counter() + dt
+            deadline = start + tick * dt
+            _sleep_until(deadline)
+            behind = int((time.perf_counter() - deadline) / dt)
+            if behind > 0:  # whole cycles lost (machine stalled): skip their ticks, count them
+                counters.missed_cycles += behind
+            tick += 1 + behind
             newest: np.ndarray | None = None
-            while not self._arrivals.empty():
-                seq, q = self._admit(*self._arrivals.get_nowait())
-                if q is not None and seq is not None and seq > self._last_applied:
+            while self._arrivals:
+                seq, q = self._admit(*self._arrivals.popleft())
+                if q is not None and seq is not None:
                     newest, self._last_applied = q, seq
+            overflow, self._overflow = self._overflow, 0
+            for _ in range(overflow):
+                counters.refuse("overflow")
+            now = time.monotonic_ns()
             if newest is not None:
-                command, last_valid_cycle, self._holding = newest, self.robot.cycle, False
-            elif last_valid_cycle is not None and self.robot.cycle - last_valid_cycle >= watchdog:
+                command, last_valid_ns, self._holding = newest, now, False
+            elif last_valid_ns is not None and (now - last_valid_ns >= watchdog_ns or self._controllers == 0):
                 self._holding = True
-                self.gate.counters.watchdog_holds += 1
+                counters.watchdog_holds += 1
             self._step(command)
             self._publish()
 
