@@ -55,7 +55,8 @@ HEADER = struct.Struct("<4sHBBHHIQdq")
 STATE_FIXED = struct.Struct(f"<IIIIqq{len(REFUSALS)}IIIII")
 TOUCH_FIXED = struct.Struct("<3d3dddH")  # point, force, duration, ramp, link name length
 TRUTH_FIXED = struct.Struct("<HHI")  # entry count, reserved, hash of the robot's link list
-TRUTH_ENTRY = struct.Struct("<H6x6d3d")  # link index, padding, external wrench, contact force
+TRUTH_ENTRY = struct.Struct("<HH4x6d3d")  # link index, flags, padding, external wrench, contact force
+TRUTH_SELF_CONTACT = 1  # truth entry flag: part of the link's contact force comes from another robot link
 
 STATE_HOLDING = 1  # state flags: the watchdog is holding position this cycle
 STATE_LOCKSTEP = 2  # the robot's clock waits for the controller
@@ -225,8 +226,9 @@ class TruthMsg:
     qdot: np.ndarray  # rad/s
     tau: np.ndarray  # motor torques after saturation, N·m
     external: dict[str, np.ndarray]  # link -> applied wrench (force N, torque N·m about the link COM), world
-    contacts: dict[str, np.ndarray]  # link -> summed contact force, N, world
+    contacts: dict[str, np.ndarray]  # link -> summed contact force, N, world (self-contacts included)
     send_ns: int = 0
+    self_contacts: frozenset[str] = frozenset()  # links touching another link of the robot
 
 
 # -- header --------------------------------------------------------------------------------------------
@@ -526,11 +528,14 @@ def truth_size(n_joints: int, n_entries: int) -> int:
 
 def encode_truth(layout: JointLayout, links: JointLayout, msg: TruthMsg) -> bytes:
     """``links`` is the robot's link list (``Info.links``); only links with a force are sent."""
-    names = sorted(set(msg.external) | set(msg.contacts), key=lambda name: links.names.index(name))
+    names = sorted(set(msg.external) | set(msg.contacts), key=links.names.index)
     zero6, zero3 = np.zeros(6), np.zeros(3)
     entries = [
         TRUTH_ENTRY.pack(
-            links.names.index(name), *msg.external.get(name, zero6), *msg.contacts.get(name, zero3)
+            links.names.index(name),
+            TRUTH_SELF_CONTACT if name in msg.self_contacts else 0,
+            *msg.external.get(name, zero6),
+            *msg.contacts.get(name, zero3),
         )
         for name in names
     ]
@@ -565,14 +570,17 @@ def decode_truth(layout: JointLayout, links: JointLayout, data: bytes) -> TruthM
     vectors = _read(data, HEADER.size + TRUTH_FIXED.size, 4 * n)
     external: dict[str, np.ndarray] = {}
     contacts: dict[str, np.ndarray] = {}
+    self_contacts = set()
     offset = truth_size(layout.n, 0)
     for _ in range(n_entries):
-        index, *values = TRUTH_ENTRY.unpack_from(data, offset)
+        index, flags, *values = TRUTH_ENTRY.unpack_from(data, offset)
         offset += TRUTH_ENTRY.size
         if index >= links.n:
             raise ProtocolError(f"truth entry for link index {index}, the robot has {links.n} links", h.seq)
         external[links.names[index]] = np.array(values[:6])
         contacts[links.names[index]] = np.array(values[6:])
+        if flags & TRUTH_SELF_CONTACT:
+            self_contacts.add(links.names[index])
     return TruthMsg(
         h.seq,
         h.stamp,
@@ -583,6 +591,7 @@ def decode_truth(layout: JointLayout, links: JointLayout, data: bytes) -> TruthM
         external,
         contacts,
         h.send_ns,
+        frozenset(self_contacts),
     )
 
 

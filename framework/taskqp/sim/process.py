@@ -140,6 +140,7 @@ class RobotProcess:
         self._holding = False
         self._hold_q = np.array(initial_q, dtype=float) if initial_q is not None else robot.encoders()
         self._published = 0  # cycle of the newest state published
+        self._last_truth: bytes | None = None  # the truth of that state, if it was computed
         self._declared: list[
             zenoh.Publisher | zenoh.Subscriber | zenoh.Queryable | zenoh.LivelinessToken
         ] = []
@@ -240,10 +241,14 @@ class RobotProcess:
         self._last_truth = None
         if not _matching(self._truth_pub):
             return  # nobody listens: spare the ~40 µs of contact forces
-        t = r.truth()
-        now = time.monotonic_ns()
-        truth = p.TruthMsg(t.cycle, t.time, t.q, t.motor_q, t.qdot, t.tau, t.external, t.contacts, now)
-        self._last_truth = p.encode_truth(self.layout, self.links, truth)
+        self._put_truth()
+
+    def _put_truth(self) -> None:
+        t = self.robot.truth()
+        msg = p.TruthMsg(
+            t.cycle, t.time, t.q, t.motor_q, t.qdot, t.tau, t.external, t.contacts, 0, t.self_contacts
+        )
+        self._last_truth = p.encode_truth(self.layout, self.links, msg)
         self._truth_pub.put(self._last_truth)
 
     def _put_state(self) -> None:
@@ -266,10 +271,7 @@ class RobotProcess:
         if self._last_truth is not None:
             self._truth_pub.put(self._last_truth)
         elif _matching(self._truth_pub) and self.robot.cycle == self._published:
-            t = self.robot.truth()  # a truth listener arrived since that state was first sent
-            msg = p.TruthMsg(t.cycle, t.time, t.q, t.motor_q, t.qdot, t.tau, t.external, t.contacts, 0)
-            self._last_truth = p.encode_truth(self.layout, self.links, msg)
-            self._truth_pub.put(self._last_truth)
+            self._put_truth()  # a truth listener arrived since that state was first sent
 
     def _step(self, q: np.ndarray) -> None:
         self.robot.command(q)

@@ -34,6 +34,7 @@ class Truth:
     contacts: dict[str, np.ndarray]  # link -> N, world, sum of the contact forces on the link
     time: float  # s
     cycle: int
+    self_contacts: frozenset[str] = frozenset()  # links of ``contacts`` touching another robot link
 
 
 class SimRobot:
@@ -139,15 +140,17 @@ class SimRobot:
         names = self._link_names
         pushed = np.flatnonzero(d.xfrc_applied.any(axis=1))
         external = {names[b]: d.xfrc_applied[b].copy() for b in pushed.tolist() if b in names}
+        contacts, self_contacts = self._contact_forces()
         return Truth(
             q=sm.link_q(d.qpos),
             motor_q=d.qpos[sm.motor_qpos].copy(),
             qdot=sm.link_qdot(d.qvel),
             tau=d.actuator_force[: len(self.joint_names)].copy(),
             external=external,
-            contacts=self._contact_forces(),
+            contacts=contacts,
             time=self.time,
             cycle=self.cycle,
+            self_contacts=frozenset(self_contacts),
         )
 
     def apply_touch(
@@ -179,20 +182,25 @@ class SimRobot:
             d.xfrc_applied[body] += touch.wrench(m, d, body, t)
         self._touches = [touch for touch in self._touches if touch.end > t]
 
-    def _contact_forces(self) -> dict[str, np.ndarray]:
+    def _contact_forces(self) -> tuple[dict[str, np.ndarray], set[str]]:
+        """Per link, the summed contact force (N, world); and the links in contact with the robot itself."""
         m, d, names = self.mj_model, self.mj_data, self._link_names
         out: dict[str, np.ndarray] = {}
+        self_contacts: set[str] = set()
         wrench = np.zeros(6)
         for i in range(d.ncon):
             contact = d.contact[i]
             mujoco.mj_contactForce(m, d, i, wrench)
             on_geom2 = contact.frame.reshape(3, 3).T @ wrench[:3]  # the force geom1 exerts on geom2
-            for geom, sign in ((contact.geom2, 1.0), (contact.geom1, -1.0)):
-                body = int(m.geom_bodyid[geom])
+            bodies = [int(m.geom_bodyid[contact.geom2]), int(m.geom_bodyid[contact.geom1])]
+            both = all(body in names for body in bodies)
+            for body, sign in zip(bodies, (1.0, -1.0), strict=True):
                 if body in names:
                     name = names[body]
                     out[name] = out.get(name, np.zeros(3)) + sign * on_geom2
-        return out
+                    if both:
+                        self_contacts.add(name)
+        return out, self_contacts
 
     def _sample_encoders(self) -> None:
         q = self.sim_model.link_q(self.mj_data.qpos)
