@@ -181,6 +181,8 @@ class Controller:
         """Start, step for ``duration`` s (config's if None; forever if both None), stop. Returns steps."""
         duration = duration if duration is not None else self.config.duration
         steps = None if duration is None else round(duration / self.dt)
+        if should_stop is not None:
+            self.interface.stop_requested = should_stop
         self.start()
         done = 0
         try:

@@ -48,12 +48,13 @@ class RobotProc:
 
 @pytest.fixture
 def spawn_robot(tmp_path: Path) -> Iterator[Callable[..., RobotProc]]:
-    """``spawn_robot(*sim_args)`` starts ``python -m taskqp.sim.process pepper --port N *sim_args``."""
+    """``spawn_robot(*sim_args, port=None)`` starts ``python -m taskqp.sim.process pepper --port N
+    *sim_args`` (on a free port unless given one)."""
     procs: list[RobotProc] = []
 
-    def spawn(*args: str) -> RobotProc:
-        port = free_loopback_port()
-        log = tmp_path / f"robot-{port}.log"
+    def spawn(*args: str, port: int | None = None) -> RobotProc:
+        port = port or free_loopback_port()
+        log = tmp_path / f"robot-{port}-{len(procs)}.log"
         with log.open("wb") as out:
             popen = subprocess.Popen(
                 [sys.executable, "-m", "taskqp.sim.process", "pepper", "--port", str(port), *args],

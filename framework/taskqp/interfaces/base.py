@@ -9,6 +9,7 @@ interchangeable behind this contract.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -48,11 +49,14 @@ class RobotInterface(ABC):
 
     Config: ClassVar[type[InterfaceConfig]] = InterfaceConfig
     drives_clock: ClassVar[bool] = False  # True when read() blocks until the robot's next cycle
+    latency_cycles: int | None = None  # cycles from a state to the cycle using its answer, if known
 
     def __init__(self, config: InterfaceConfig, joint_names: list[str], timestep: float, robot: Any) -> None:
         self.config = config
         self.joint_names = list(joint_names)
         self.timestep = timestep
+        # Set by Controller.run: a read() that waits (for a robot coming back) gives up when it says so.
+        self.stop_requested: Callable[[], bool] = lambda: False
 
     @abstractmethod
     def start(self, initial_q: np.ndarray) -> Sensors:

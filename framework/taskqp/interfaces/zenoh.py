@@ -84,11 +84,6 @@ class ZenohInterface(RobotInterface):
         self._stamps: dict[int, float] = {}  # seq -> stamp of the states returned lately (commands echo it)
         self._skipped = 0
 
-    @property
-    def latency_cycles(self) -> int | None:
-        """Cycles between a state and the cycle that uses its answer, as the robot's ``info`` says."""
-        return self.info.latency_cycles if self.info is not None else None
-
     # -- lifecycle -----------------------------------------------------------------------------------
     def start(self, initial_q: np.ndarray) -> Sensors:
         explicit = "endpoint" in self.cfg.model_fields_set or self.cfg.zenoh_config is None
@@ -129,10 +124,11 @@ class ZenohInterface(RobotInterface):
                     f"no robot process answered on {self.keys.info} within {timeout} s "
                     f"({self._where}); start one with `taskqp sim {self.keys.robot}`"
                 )
-            if self._closed.is_set():
-                raise InterfaceError("zenoh interface stopped while waiting for the robot process")
+            if self._closed.is_set() or self.stop_requested():
+                raise InterfaceError(f"stopped while waiting for the robot process on {self.keys.prefix}")
         info.check(self.layout, self.timestep)
         self.info = info
+        self.latency_cycles = info.latency_cycles  # what plugins read as ctrl.interface.latency_cycles
         self._links = p.JointLayout(info.links)
 
     def read(self) -> Sensors:
@@ -161,7 +157,7 @@ class ZenohInterface(RobotInterface):
                 sensors = self._next(self.cfg.timeout)
                 break
             except InterfaceError:
-                if self._closed.is_set():
+                if self._closed.is_set() or self.stop_requested():
                     raise
         print(f"taskqp: robot process on {self.keys.prefix} is back at cycle {sensors.seq}", file=sys.stderr)
         sensors.extra["resumed"] = True

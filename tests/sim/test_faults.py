@@ -1,0 +1,252 @@
+"""Fault injection over real Zenoh on loopback: processes killed, messages dropped, delayed,
+duplicated and reordered between the two ends."""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import json
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from taskqp import protocol as p
+from taskqp.interfaces.base import Command, Sensors
+from taskqp.interfaces.zenoh import ZenohInterface, query_info
+from taskqp.robot.model import load_robot
+from taskqp.zenoh_config import default_config, free_loopback_port, open_session
+from tests.sim.rawclient import JOINTS, KEYS, LAYOUT
+
+Spawn = Callable[..., Any]
+Connect = Callable[..., tuple[ZenohInterface, Sensors]]
+TASKQP = str(Path(sys.executable).with_name("taskqp"))
+
+CONTROLLER_YAML = """\
+robot: pepper
+timestep: 0.012
+interface: {{type: zenoh, endpoint: "tcp/127.0.0.1:{port}", timeout: 2.0{extra}}}
+tasks:
+  - type: posture
+    target: {{HeadYaw: 3.0}}  # rad, beyond the limit (2.09): the constraint stops it there
+    stiffness: 20
+constraints:
+  - type: joint_limits
+"""
+
+
+def _lines(stream: Any, into: list[tuple[float, str]]) -> threading.Thread:
+    """Collect (arrival time, line) from a pipe in a thread."""
+
+    def pump() -> None:
+        for line in stream:
+            into.append((time.monotonic(), line.rstrip("\n")))
+
+    thread = threading.Thread(target=pump, daemon=True)
+    thread.start()
+    return thread
+
+
+def _collect(into: list[p.StateMsg]) -> Callable[[zenoh.Sample], None]:
+    return lambda sample: into.append(p.decode_state(LAYOUT, sample.payload.to_bytes()))
+
+
+def _wait_for(predicate: Callable[[], bool], timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.02)
+
+
+def test_robot_killed_the_controller_says_so_waits_and_resumes(spawn_robot: Spawn, tmp_path: Path) -> None:
+    """`on_robot_lost: wait`: the robot process killed mid-run, the controller stops sending, says so
+    on one line within 1 s, and drives the robot process started again on the same port."""
+    port = free_loopback_port()
+    first = spawn_robot(port=port)
+    config = tmp_path / "wait.yaml"
+    config.write_text(CONTROLLER_YAML.format(port=port, extra=", on_robot_lost: wait"))
+    run = subprocess.Popen([TASKQP, "run", str(config)], stderr=subprocess.PIPE, text=True)
+    err: list[tuple[float, str]] = []
+    _lines(run.stderr, err)
+    try:
+        _wait_for(lambda: "controller connected" in first.output(), 60, "the controller")
+        time.sleep(1.0)  # stepping
+        first.popen.kill()
+        killed = time.monotonic()
+        first.popen.wait(10)
+        _wait_for(lambda: any("waiting for it" in line for _, line in err), 10, "the controller's line")
+        said_at, line = next((t, line) for t, line in err if "waiting for it" in line)
+        assert said_at - killed < 1.0, f"{said_at - killed:.2f} s: {line}"
+        assert line.startswith("taskqp: robot process on taskqp/pepper left") and len(err) == 1, err
+        second = spawn_robot("--max-cycles", "50", port=port)
+        assert second.popen.wait(60) == 0  # the controller answered its 50 cycles
+        out = second.output()
+        assert "stopped after 50 cycles" in out and "refused 0" in out, out
+        assert run.poll() is None  # and waits again
+    finally:
+        run.send_signal(signal.SIGINT)
+        run.wait(30)
+    assert any("is back at cycle 0" in line for _, line in err), err
+    assert "Traceback" not in "\n".join(line for _, line in err)
+
+
+def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
+    spawn_robot: Spawn, tmp_path: Path
+) -> None:
+    robot = spawn_robot("--realtime")
+    config = tmp_path / "kill.yaml"
+    config.write_text(CONTROLLER_YAML.format(port=robot.port, extra=""))
+    watcher = open_session("controller", endpoint=robot.endpoint)  # listens only: no token, no commands
+    states: list[p.StateMsg] = []
+    sub = watcher.declare_subscriber(KEYS.state, _collect(states))
+    run = subprocess.Popen([TASKQP, "run", str(config)], stderr=subprocess.DEVNULL)
+    try:
+        _wait_for(lambda: bool(states) and states[-1].last_applied_seq > 200, 60, "200 commands applied")
+        run.kill()
+        run.wait(10)
+        time.sleep(0.5)
+    finally:
+        sub.undeclare()
+        watcher.close()
+        if run.poll() is None:
+            run.kill()
+    last = states[-1].last_applied_seq
+    first_after = next(s for s in states if s.last_applied_seq == last)  # the state after the last command
+    first_held = next(s for s in states if s.seq > first_after.seq and s.holding)
+    assert first_held.seq - first_after.seq <= 3, (first_after.seq, first_held.seq)
+    assert all(s.holding for s in states if s.seq >= first_held.seq)
+    model = load_robot("pepper")
+    q = np.array([s.q for s in states])
+    stop = 0.02 + 2e-3  # rad: the hard stops sit 0.02 rad past the limits; encoder noise and counts
+    below, above = model.limits.lower - stop - q, q - model.limits.upper - stop
+    assert np.all(below <= 0) and np.all(above <= 0), [
+        (JOINTS[j], float(max(below[:, j].max(), above[:, j].max()))) for j in range(len(JOINTS))
+    ]
+    yaw = JOINTS.index("HeadYaw")
+    assert q[-1, yaw] > model.limits.upper[yaw] - 0.1  # it did drive the head to its limit, and held there
+
+
+class FaultyRelay:
+    """Forwards taskqp/pepper/{state,command,info} to taskqp/relayed/..., dropping, delaying,
+    duplicating and reordering messages at the given rates (per message, seeded)."""
+
+    def __init__(self, endpoint: str, rate: float, seed: int = 0) -> None:
+        # Listens on its own port for the controller: peers do not route for each other.
+        self.endpoint = f"tcp/127.0.0.1:{free_loopback_port()}"
+        config = default_config("controller", endpoint)
+        config["listen"]["endpoints"] = [self.endpoint]
+        self.session = zenoh.open(zenoh.Config.from_json5(json.dumps(config)))
+        self.out = p.Keys("relayed")
+        self.rng = random.Random(seed)
+        self.rate = rate
+        self.faults = dict.fromkeys(("dropped", "delayed", "duplicated", "reordered"), 0)
+        self._queue: list[tuple[float, int, str, bytes]] = []
+        self._held: dict[str, bytes | None] = {"state": None, "command": None}
+        self._n = 0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        s = self.session
+        info = query_info(s, KEYS, 20.0)  # the robot's, served as is (a get inside a callback would block)
+        assert info is not None
+        self._info = info.to_json()
+        self._entities = [
+            s.declare_subscriber(KEYS.state, lambda x: self._on("state", x.payload.to_bytes())),
+            s.declare_subscriber(self.out.command, lambda x: self._on("command", x.payload.to_bytes())),
+            s.declare_queryable(self.out.info, self._on_info),
+            s.liveliness().declare_token(self.out.alive_robot),
+            s.liveliness().declare_token(KEYS.alive_controller),
+        ]
+        self._thread = threading.Thread(target=self._release, daemon=True)
+        self._thread.start()
+
+    def _on_info(self, query: zenoh.Query) -> None:
+        query.reply(self.out.info, self._info)
+
+    def _push(self, when: float, channel: str, data: bytes) -> None:
+        self._n += 1
+        heapq.heappush(self._queue, (when, self._n, channel, data))
+
+    def _on(self, channel: str, data: bytes) -> None:
+        now = time.monotonic()
+        with self._lock:
+            draw = self.rng.random()
+            r = self.rate
+            if draw < r:
+                self.faults["dropped"] += 1
+                return
+            if draw < 2 * r:
+                self.faults["delayed"] += 1
+                self._push(now + self.rng.uniform(0.005, 0.06), channel, data)
+                return
+            if draw < 3 * r:
+                self.faults["duplicated"] += 1
+                self._push(now, channel, data)
+                self._push(now + 0.001, channel, data)
+                return
+            if draw < 4 * r and self._held[channel] is None:
+                self.faults["reordered"] += 1  # held back, sent right after the next one
+                self._held[channel] = data
+                return
+            self._push(now, channel, data)
+            held, self._held[channel] = self._held[channel], None
+            if held is not None:
+                self._push(now, channel, held)
+
+    def _release(self) -> None:
+        while not self._stop.is_set():
+            with self._lock:
+                due = []
+                while self._queue and self._queue[0][0] <= time.monotonic():
+                    due.append(heapq.heappop(self._queue))
+            for _, _, channel, data in due:
+                key = self.out.state if channel == "state" else KEYS.command
+                self.session.put(key, data)
+            time.sleep(0.0005)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.session.close()
+
+
+def test_dropped_delayed_duplicated_reordered_messages_are_never_acted_on_when_stale(
+    spawn_robot: Spawn, connect: Connect
+) -> None:
+    robot = spawn_robot("--realtime")
+    watcher = open_session("controller", endpoint=robot.endpoint)  # the robot's own states, unfaulted
+    truth: list[p.StateMsg] = []
+    sub = watcher.declare_subscriber(KEYS.state, _collect(truth))
+    relay = FaultyRelay(robot.endpoint, rate=0.08)
+    try:
+        interface, sensors = connect(robot, robot="relayed", endpoint=relay.endpoint)
+        seqs = [sensors.seq]
+        q0 = sensors.q.copy()
+        zeros = np.zeros(len(q0))
+        for k in range(400):
+            q = q0 + 0.3 * np.sin(2 * np.pi * k * 0.012) * (np.arange(len(q0)) % 3 == 0)
+            interface.write(Command(q, zeros, zeros, sensors.seq))
+            sensors = interface.read()
+            seqs.append(sensors.seq)
+        time.sleep(0.1)
+    finally:
+        relay.close()
+        sub.undeclare()
+        watcher.close()
+    assert all(b > a for a, b in itertools.pairwise(seqs))  # never an older or repeated state
+    assert min(relay.faults.values()) > 5, relay.faults
+    # Robot side: every command applied answered one of the 3 newest states; stale ones were refused.
+    changes = [(a, b) for a, b in itertools.pairwise(truth) if b.last_applied_seq != a.last_applied_seq]
+    assert len(changes) > 200
+    for _, state in changes:
+        assert state.seq - p.COMMAND_WINDOW <= state.last_applied_seq < state.seq, state
+    reasons = truth[-1].counters.reasons
+    assert reasons["duplicate"] > 0 and reasons["stale"] > 0, reasons
+    assert truth[-1].counters.refused == reasons["duplicate"] + reasons["stale"], reasons
