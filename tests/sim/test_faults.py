@@ -17,9 +17,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 import zenoh
 
 from taskqp import protocol as p
+from taskqp.errors import InterfaceError
 from taskqp.interfaces.base import Command, Sensors
 from taskqp.interfaces.zenoh import ZenohInterface, query_info
 from taskqp.robot.model import load_robot
@@ -250,3 +252,34 @@ def test_dropped_delayed_duplicated_reordered_messages_are_never_acted_on_when_s
     reasons = truth[-1].counters.reasons
     assert reasons["duplicate"] > 0 and reasons["stale"] > 0, reasons
     assert truth[-1].counters.refused == reasons["duplicate"] + reasons["stale"], reasons
+
+
+def test_a_failed_qp_holds_flagged_and_logged_and_nothing_non_finite_leaves(
+    spawn_robot: Spawn, connect: Connect, tmp_path: Path
+) -> None:
+    """A task that makes every QP non-finite (a NaN target): the controller holds, flags and logs each
+    failure, and the robot process receives only finite commands (it counts any other as refused)."""
+    import pyarrow.parquet as pq
+
+    robot = spawn_robot()
+    config = tmp_path / "nan.yaml"
+    text = CONTROLLER_YAML.format(port=robot.port, extra="").replace("HeadYaw: 3.0", "HeadYaw: .nan")
+    config.write_text(text + "duration: 0.6\n")
+    log = tmp_path / "nan.parquet"
+    run = subprocess.run(
+        [TASKQP, "run", str(config), "--log", str(log)], capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0 and "solver failures: 50" in run.stdout, (run.stdout, run.stderr)
+    table = pq.read_table(log)
+    assert np.all(np.asarray(table["solver.ok"]) == 0) and np.asarray(table["solver.failures"])[-1] == 50
+    for column in table.column_names:
+        if column.startswith(("q_d.", "qdot_d.", "tau_d.")):
+            assert np.all(np.isfinite(np.asarray(table[column]))), column
+    assert np.all(np.asarray(table["interface.refused"]) == 0)  # the robot's own count: all were finite
+    # and the interface itself refuses to put a non-finite value on the wire
+    interface, sensors = connect(spawn_robot())
+    q = sensors.q.copy()
+    q[JOINTS.index("HeadPitch")] = np.inf
+    zeros = np.zeros(len(q))
+    with pytest.raises(InterfaceError, match=r"non-finite command for state 0: q\[HeadPitch\] = inf"):
+        interface.write(Command(q, zeros, zeros, sensors.seq))

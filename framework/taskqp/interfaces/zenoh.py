@@ -217,6 +217,14 @@ class ZenohInterface(RobotInterface):
         if self._session is None:
             raise InterfaceError("zenoh interface: write() before start() or after stop()")
         self._pending = None
+        for name, vector in (("q", command.q), ("qdot", command.qdot), ("tau", command.tau)):
+            bad = np.flatnonzero(~np.isfinite(vector))
+            if bad.size:  # the controller holds on a failed QP; this is the last line of defence
+                joint = self.joint_names[int(bad[0])]
+                raise InterfaceError(
+                    f"refusing to send a non-finite command for state {command.seq}: "
+                    f"{name}[{joint}] = {vector[bad[0]]}"
+                )
         stamp = self._stamps.get(command.seq, math.nan)  # not a state we returned: the robot refuses it
         msg = p.CommandMsg(command.seq, command.q, command.qdot, command.tau, stamp)
         try:

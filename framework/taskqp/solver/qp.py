@@ -104,6 +104,12 @@ class TaskQP:
 
     def solve_built(self, problem: QPProblem) -> np.ndarray:
         """Solve what :meth:`build` filled in."""
+        p = problem
+        # A backend given NaN or inf spends its whole iteration budget (seconds with proxsuite) and fails.
+        if not (np.isfinite(p.H).all() and np.isfinite(p.g).all() and np.isfinite(p.C).all()) or any(
+            np.isnan(b).any() for b in (p.lower, p.upper, p.row_lower, p.row_upper)
+        ):
+            raise SolverError("non-finite QP data (a task or constraint produced NaN or inf)", p.copy())
         if np.any(problem.lower > problem.upper):
             bad = int(np.argmax(problem.lower - problem.upper))
             raise SolverError(
