@@ -427,7 +427,8 @@ class AcceptanceWindow:
         if not duplicates and seq == self.last_accepted:
             return ProtocolError(f"state {seq} was already answered", seq, "duplicate")
         stamp = self._published[seq][0]
-        if header.stamp != stamp:  # a NaN stamp too
+        if not (header.stamp == stamp and math.copysign(1, header.stamp) == math.copysign(1, stamp)):
+            # bit for bit: NaN never matches, -0.0 is not 0.0
             return ProtocolError(f"stamp {header.stamp!r} is not state {seq}'s ({stamp!r})", seq, "stamp")
         return None
 
