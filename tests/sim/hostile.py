@@ -89,16 +89,17 @@ def same_bits(a: float, b: float) -> bool:
     return struct.pack("<d", a) == struct.pack("<d", b)
 
 
-def check_admission(window: p.AcceptanceWindow, payload: bytes, newest: tuple[int, float]) -> None:
+def check_admission(window: p.AcceptanceWindow, payload: bytes, newest: tuple[int, float]) -> bool:
     """The property: admit() never raises, counts every refusal by its reason, and accepts only an
-    exact, finite, well-formed answer to a state of the window newer than the last accepted."""
+    exact, finite, well-formed answer to a state of the window newer than the last accepted.
+    Returns whether it was accepted."""
     before_refused, before_last = window.counters.refused, window.last_accepted
     admission = window.admit(payload)
     c = window.counters
     assert c.refused == sum(c.reasons.values())
     if admission.command is None:
         assert admission.reason in p.REFUSALS and c.refused == before_refused + 1
-        return
+        return False
     msg = admission.command
     assert c.refused == before_refused and msg.seq > before_last
     assert len(payload) == p.command_size(window.layout.n)
@@ -114,3 +115,4 @@ def check_admission(window: p.AcceptanceWindow, payload: bytes, newest: tuple[in
     if msg.seq == seq:
         assert same_bits(msg.stamp, stamp)
     assert np.isfinite(msg.q).all() and np.isfinite(msg.qdot).all() and np.isfinite(msg.tau).all()
+    return True
