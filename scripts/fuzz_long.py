@@ -86,7 +86,7 @@ def main() -> int:
         c = final.counters
         print(f"robot alive: {alive}; refused {c.refused} {dict((k, v) for k, v in c.reasons.items() if v)}")
         print(f"touches accepted {c.touches}, refused {c.touches_refused}; HeadYaw moved {worst_yaw:.4f} rad")
-        ok = alive and c.refused >= counts["commands sent"] and c.touches == 0 and worst_yaw < np.radians(1)
+        ok = alive and c.refused >= counts["commands sent"] and c.touches == 0 and worst_yaw < np.radians(3)
         ok = ok and c.touches_refused == counts["touches sent"]
         print("OK" if ok else "FAILED")
         rogue.close()

@@ -48,11 +48,11 @@ class RobotProc:
 
 @pytest.fixture
 def spawn_robot(tmp_path: Path) -> Iterator[Callable[..., RobotProc]]:
-    """``spawn_robot(*sim_args, port=None)`` starts ``python -m taskqp.sim.process pepper --port N
-    *sim_args`` (on a free port unless given one)."""
+    """``spawn_robot(*sim_args, port=None, cwd=None)`` starts ``python -m taskqp.sim.process pepper
+    --port N *sim_args`` (on a free port unless given one)."""
     procs: list[RobotProc] = []
 
-    def spawn(*args: str, port: int | None = None) -> RobotProc:
+    def spawn(*args: str, port: int | None = None, cwd: Path | None = None) -> RobotProc:
         port = port or free_loopback_port()
         log = tmp_path / f"robot-{port}-{len(procs)}.log"
         with log.open("wb") as out:
@@ -60,6 +60,7 @@ def spawn_robot(tmp_path: Path) -> Iterator[Callable[..., RobotProc]]:
                 [sys.executable, "-m", "taskqp.sim.process", "pepper", "--port", str(port), *args],
                 stdout=out,
                 stderr=subprocess.STDOUT,
+                cwd=cwd,
             )
         proc = RobotProc(popen, port, log)
         procs.append(proc)

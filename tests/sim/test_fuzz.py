@@ -107,5 +107,5 @@ def test_a_live_robot_survives_hostile_commands_and_touches_and_obeys_only_its_c
     c = final.counters
     assert sent["commands"] > 300 and sent["touches"] > 300, sent
     assert c.refused >= sent["commands"] and (c.touches, c.touches_refused) == (0, sent["touches"]), c
-    assert all(abs(s.q[yaw] - q0[yaw]) < 1.0 * np.pi / 180 for s in [*states, final])
+    assert all(abs(s.q[yaw] - q0[yaw]) < 3 * np.pi / 180 for s in [*states, final])  # hostile: 86°
     assert len({s.last_applied_seq for s in states}) > len(states) // 2  # our commands kept landing

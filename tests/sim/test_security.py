@@ -1,0 +1,77 @@
+"""etc/zenoh/secure/: mutual TLS and access control on loopback, with a certificate authority made
+by the test (scripts/make_certs.sh; nothing is committed)."""
+
+from __future__ import annotations
+
+import subprocess
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from taskqp import protocol as p
+from taskqp.interfaces.zenoh import query_info
+from taskqp.sim.cli import etc_dir
+from taskqp.zenoh_config import open_session
+from tests.sim.rawclient import JOINTS, RawClient, command_bytes
+
+SECURE = etc_dir() / "zenoh" / "secure"
+MAKE_CERTS = etc_dir().parent / "scripts" / "make_certs.sh"
+DEG = np.pi / 180
+
+
+@pytest.fixture
+def certs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """tmp_path/certs with a CA and the robot, controller and intruder identities; the working
+    directory is tmp_path, where the configurations look for certs/."""
+    subprocess.run(
+        ["bash", str(MAKE_CERTS), str(tmp_path / "certs"), "robot", "controller", "intruder"], check=True
+    )
+    # The intruder has a certificate of the same CA: it passes mutual TLS, only access control stops it.
+    intruder = (SECURE / "controller.json5").read_text().replace("certs/controller.", "certs/intruder.")
+    (tmp_path / "intruder.json5").write_text(intruder)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_only_the_controller_identity_commands_the_robot(
+    spawn_robot: Callable[..., Any], certs: Path
+) -> None:
+    robot = spawn_robot("--realtime", "--zenoh-config", str(SECURE / "robot.json5"), cwd=certs)
+    endpoint = f"tls/127.0.0.1:{robot.port}"
+    ours = RawClient(endpoint, config=str(SECURE / "controller.json5"))
+    yaw = JOINTS.index("HeadYaw")
+    start = ours.latest()
+    intruder = open_session("controller", certs / "intruder.json5", endpoint=endpoint)
+    plain = open_session("controller", endpoint=f"tcp/127.0.0.1:{robot.port}")  # no TLS at all
+    try:
+        assert query_info(intruder, p.Keys("pepper"), 1.0) is None  # denied
+        assert query_info(plain, p.Keys("pepper"), 1.0) is None  # cannot connect
+        # Well-formed answers to the newest states, as if the intruder could read them: none arrives.
+        rogue = intruder.declare_publisher(p.Keys("pepper").command)
+        plain_rogue = plain.declare_publisher(p.Keys("pepper").command)
+        moved = start.q.copy()
+        moved[yaw] = 1.0
+        state = start
+        for _ in range(60):
+            state = ours.latest(after=state.seq)
+            rogue.put(command_bytes(state.seq, state.stamp, moved))
+            plain_rogue.put(command_bytes(state.seq, state.stamp, moved))
+        after = ours.latest(after=state.seq + 3)
+    finally:
+        intruder.close()
+        plain.close()
+    assert (after.last_applied_seq, after.counters.refused) == (-1, 0), after  # never reached the robot
+    assert abs(after.q[yaw] - start.q[yaw]) < 3 * DEG  # settling and encoder noise; the intruder asked 57°
+    # The controller's identity: its commands are obeyed.
+    target = start.q.copy()
+    target[yaw] = 0.5
+    state = after
+    for _ in range(80):
+        ours.answer(state, target)
+        state = ours.latest(after=state.seq)
+    ours.close()
+    assert state.last_applied_seq >= state.seq - p.COMMAND_WINDOW and state.counters.refused == 0
+    assert abs(state.q[yaw] - 0.5) < 2 * DEG, state.q[yaw] / DEG
