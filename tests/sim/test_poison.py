@@ -155,11 +155,11 @@ def test_the_watchdog_runs_on_wall_time(spawn_robot: Spawn, client_for: Callable
     proc.popen.send_signal(signal.SIGSTOP)
     time.sleep(0.5)
     proc.popen.send_signal(signal.SIGCONT)
+    missed = state.counters.missed_cycles  # a loaded machine may have skipped some already
     resumed = client.state(after=state.seq)
-    while resumed.counters.missed_cycles == 0:  # states sent before the stop
+    while resumed.counters.missed_cycles < missed + 30:  # states sent before the stop
         resumed = client.state(after=resumed.seq)
-    assert resumed.holding, resumed  # the first state after the stop
-    assert resumed.counters.missed_cycles >= 30  # the 0.5 s stop skipped ~40 ticks, counted
+    assert resumed.holding, resumed  # the first state after the 0.5 s stop, which skipped ~40 ticks
     _drive(client, client.last.q, 3)
     assert not client.last.holding
 
@@ -172,7 +172,7 @@ def test_touches_must_answer_a_state_and_bad_values_never_reach_the_physics(
     proc = spawn_robot("--realtime")
     client = client_for(proc)
     touch_pub = client.session.declare_publisher(p.Keys("pepper").touch)
-    state = client.state()
+    state = client.latest()
     good = p.TouchMsg("LForeArm", np.zeros(3), np.array([5.0, 0, 0]), 0.5, 0.1)
     bad_ramp = bytearray(p.encode_touch(good, state.seq, state.stamp))
     bad_ramp[96:104] = np.float64(0.4).tobytes()  # ramp in and out 0.8 s > 0.5 s
@@ -181,6 +181,6 @@ def test_touches_must_answer_a_state_and_bad_values_never_reach_the_physics(
     touch_pub.put(p.encode_touch(good, state.seq, float("nan")))  # not that state's stamp
     touch_pub.put(p.encode_touch(p.TouchMsg("Nose", np.zeros(3), np.ones(3), 0.5), state.seq, state.stamp))
     touch_pub.put(p.encode_touch(good, state.seq, state.stamp))
-    later = client.state(after=state.seq + 20)
+    later = client.latest(after=state.seq + 20)
     assert proc.popen.poll() is None, proc.output()
     assert (later.counters.touches, later.counters.touches_refused) == (1, 4)

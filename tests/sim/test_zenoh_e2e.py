@@ -488,7 +488,19 @@ def test_taskqp_run_stops_with_one_line_when_the_robot_dies(spawn_robot: Spawn, 
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(3.0)  # connected and stepping
+    # Connected and stepping (a fixed sleep was not enough on a loaded machine: the controller was
+    # still importing when the robot died, and wrote no log).
+    watcher = open_session("controller", endpoint=proc.endpoint)
+    seqs: list[int] = []
+    sub = watcher.declare_subscriber(
+        p.Keys("pepper").state,
+        lambda s: seqs.append(p.decode_state(p.JointLayout(JOINTS), s.payload.to_bytes()).seq),
+    )
+    deadline = time.monotonic() + 120
+    while not (seqs and seqs[-1] > 100) and time.monotonic() < deadline and run.poll() is None:
+        time.sleep(0.05)
+    sub.undeclare()
+    watcher.close()
     assert run.poll() is None, run.communicate()
     proc.popen.kill()
     killed = time.monotonic()
