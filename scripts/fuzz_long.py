@@ -12,12 +12,14 @@ moved toward the hostile posture. Prints the counts.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import zenoh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -89,8 +91,9 @@ def main() -> int:
         ok = alive and c.refused >= counts["commands sent"] and c.touches == 0 and worst_yaw < np.radians(3)
         ok = ok and c.touches_refused == counts["touches sent"]
         print("OK" if ok else "FAILED")
-        rogue.close()
-        ours.close()
+        for client in (rogue, ours):
+            with contextlib.suppress(zenoh.ZError):  # a loaded machine may time the close out
+                client.close()
         return 0 if ok else 1
     finally:
         robot.terminate()

@@ -134,6 +134,7 @@ class RobotProcess:
         self._touches: queue.SimpleQueue[bytes] = queue.SimpleQueue()  # admitted by the loop's thread
         self._arrivals: deque[tuple[int, bytes]] = deque()  # realtime commands: (arrival ns, payload)
         self._overflow = 0  # realtime commands dropped because _MAX_QUEUED were waiting
+        self._touch_overflow = 0  # touches dropped for the same reason
         self._controllers = 0  # liveliness tokens of controllers present
         self._last_applied = -1
         self._round_trip = -1
@@ -221,8 +222,10 @@ class RobotProcess:
         self._arrivals.append((time.monotonic_ns(), sample.payload.to_bytes()))
 
     def _on_touch(self, sample: zenoh.Sample) -> None:
-        if self._touches.qsize() < _MAX_QUEUED:
-            self._touches.put(sample.payload.to_bytes())
+        if self._touches.qsize() >= _MAX_QUEUED:  # counted as refused at the next cycle
+            self._touch_overflow += 1
+            return
+        self._touches.put(sample.payload.to_bytes())
 
     def _on_info(self, query: zenoh.Query) -> None:
         query.reply(self.keys.info, self.info.to_json())
@@ -279,6 +282,8 @@ class RobotProcess:
 
     def _take_touches(self) -> None:
         """Admit the touches received (they must answer a published state) and start them now."""
+        overflow, self._touch_overflow = self._touch_overflow, 0
+        self.gate.counters.touches_refused += overflow
         while True:
             try:
                 payload = self._touches.get_nowait()
