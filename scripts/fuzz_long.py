@@ -45,7 +45,9 @@ def main() -> int:
     try:
         endpoint = f"tcp/127.0.0.1:{port}"
         ours, rogue = RawClient(endpoint), RawClient(endpoint, token=False)
-        touches = rogue.session.declare_publisher(p.Keys("pepper").touch)
+        touches = rogue.session.declare_publisher(
+            p.Keys("pepper").touch, congestion_control=zenoh.CongestionControl.BLOCK
+        )
         yaw = JOINTS.index("HeadYaw")
         q0 = ours.last.q.copy()
         poison = q0.copy()

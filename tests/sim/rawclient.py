@@ -72,6 +72,10 @@ class RawClient:
         self.last = state
         return state
 
+    def touch_publisher(self) -> zenoh.Publisher:
+        """A publisher on ``touch`` that blocks rather than drops (a loaded machine drops otherwise)."""
+        return self.session.declare_publisher(KEYS.touch, congestion_control=zenoh.CongestionControl.BLOCK)
+
     def put(self, data: bytes) -> None:
         self.publisher.put(data)
 

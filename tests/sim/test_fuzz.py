@@ -8,6 +8,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import zenoh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -69,7 +70,9 @@ def test_a_live_robot_survives_hostile_commands_and_touches_and_obeys_only_its_c
     proc = spawn_robot("--realtime")
     ours = RawClient(proc.endpoint)
     rogue = RawClient(proc.endpoint, token=False)
-    touches = rogue.session.declare_publisher(p.Keys("pepper").touch)
+    touches = rogue.session.declare_publisher(
+        p.Keys("pepper").touch, congestion_control=zenoh.CongestionControl.BLOCK
+    )
     yaw = JOINTS.index("HeadYaw")
     q0 = ours.last.q.copy()
     poison = q0.copy()

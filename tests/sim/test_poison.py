@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import zenoh
 
 from taskqp import protocol as p
 from tests.sim.rawclient import JOINTS, RawClient, command_bytes
@@ -171,7 +172,9 @@ def test_touches_must_answer_a_state_and_bad_values_never_reach_the_physics(
     loop); now it is refused with the touches of the future or with bad fields, all counted."""
     proc = spawn_robot("--realtime")
     client = client_for(proc)
-    touch_pub = client.session.declare_publisher(p.Keys("pepper").touch)
+    touch_pub = client.session.declare_publisher(
+        p.Keys("pepper").touch, congestion_control=zenoh.CongestionControl.BLOCK
+    )
     state = client.latest()
     good = p.TouchMsg("LForeArm", np.zeros(3), np.array([5.0, 0, 0]), 0.5, 0.1)
     bad_ramp = bytearray(p.encode_touch(good, state.seq, state.stamp))
