@@ -152,6 +152,7 @@ class ZenohInterface(RobotInterface):
         self._connect(None)  # the same checks as at start: a different robot is refused
         self._robot_left = False
         self._last_seq = -1  # a new process counts from 0
+        self._stamps.clear()
         while True:
             try:
                 sensors = self._next(self.cfg.timeout)

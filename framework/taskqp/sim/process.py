@@ -135,6 +135,7 @@ class RobotProcess:
         self._arrivals: deque[tuple[int, bytes]] = deque()  # realtime commands: (arrival ns, payload)
         self._overflow = 0  # realtime commands dropped because _MAX_QUEUED were waiting
         self._touch_overflow = 0  # touches dropped for the same reason
+        self._drops = threading.Lock()  # the two counts above: written by Zenoh threads, read by the loop
         self._controllers = 0  # liveliness tokens of controllers present
         self._last_applied = -1
         self._round_trip = -1
@@ -217,13 +218,15 @@ class RobotProcess:
     # -- zenoh callbacks (zenoh threads; they only hand over to the loop) -------------------------------
     def _on_command(self, sample: zenoh.Sample) -> None:
         if len(self._arrivals) >= _MAX_QUEUED:  # a flood must not grow memory; counted at the next tick
-            self._overflow += 1
+            with self._drops:
+                self._overflow += 1
             return
         self._arrivals.append((time.monotonic_ns(), sample.payload.to_bytes()))
 
     def _on_touch(self, sample: zenoh.Sample) -> None:
         if self._touches.qsize() >= _MAX_QUEUED:  # counted as refused at the next cycle
-            self._touch_overflow += 1
+            with self._drops:
+                self._touch_overflow += 1
             return
         self._touches.put(sample.payload.to_bytes())
 
@@ -282,7 +285,8 @@ class RobotProcess:
 
     def _take_touches(self) -> None:
         """Admit the touches received (they must answer a published state) and start them now."""
-        overflow, self._touch_overflow = self._touch_overflow, 0
+        with self._drops:
+            overflow, self._touch_overflow = self._touch_overflow, 0
         self.gate.counters.touches_refused += overflow
         while True:
             try:
@@ -400,7 +404,8 @@ class RobotProcess:
                 seq, q = self._admit(*self._arrivals.popleft())
                 if q is not None and seq is not None:
                     newest, self._last_applied = q, seq
-            overflow, self._overflow = self._overflow, 0
+            with self._drops:
+                overflow, self._overflow = self._overflow, 0
             for _ in range(overflow):
                 counters.refuse("overflow")
             now = time.monotonic_ns()
