@@ -85,8 +85,9 @@ def connect() -> Iterator[Callable[..., tuple[ZenohInterface, Sensors]]]:
     def make(
         proc: RobotProc, joint_names: list[str] | None = None, timestep: float = DT, **config: Any
     ) -> tuple[ZenohInterface, Sensors]:
+        # A robot process starting on a loaded machine (load 16 on 2 cores) took more than 10 s.
         cfg = ZenohInterface.Config.model_validate(
-            {"type": "zenoh", "robot": "pepper", "endpoint": proc.endpoint, **config}
+            {"type": "zenoh", "robot": "pepper", "endpoint": proc.endpoint, "connect_timeout": 60.0, **config}
         )
         interface = ZenohInterface(cfg, joint_names or sim_joint_names(), timestep, None)
         interfaces.append(interface)

@@ -94,7 +94,7 @@ def test_an_old_command_after_a_pause_is_refused_and_the_hold_stays(
     client.answer(old, _moved(q0, 1.1))
     time.sleep(0.15)
     later = client.latest(after=held.seq)
-    assert later.holding and later.counters.reasons["stale"] == 1, later
+    assert later.holding and later.counters.reasons["stale"] == held.counters.reasons["stale"] + 1, later
     assert abs(later.q[YAW] - q0[YAW]) < 0.5 * DEG
     assert later.last_applied_seq < old.seq
 
@@ -152,7 +152,8 @@ def test_the_watchdog_runs_on_wall_time(spawn_robot: Spawn, client_for: Callable
     proc = spawn_robot("--realtime")
     client = client_for(proc)
     state = _drive(client, client.last.q, 10)
-    assert not state.holding
+    state = client.latest(after=state.seq + 3)  # our last answer has landed: nothing left in flight
+    assert not state.holding and state.last_applied_seq >= 0
     proc.popen.send_signal(signal.SIGSTOP)
     time.sleep(0.5)
     proc.popen.send_signal(signal.SIGCONT)

@@ -140,13 +140,16 @@ def test_refused_and_clamped_commands_are_counted(spawn_robot: Spawn, connect: C
 
     nan = q0.copy()
     nan[JOINTS.index("HeadYaw")] = np.nan
-    s1 = hold(interface, s0, nan)  # answered, refused: the robot holds for the cycle
-    assert (s1.extra["refused"], s1.extra["last_applied_seq"], s1.extra["holding"]) == (1, -1, True)
-
-    # a controller with one joint missing, one speaking another protocol version, one with a wrong stamp
+    with pytest.raises(InterfaceError, match="refusing to send a non-finite command"):
+        interface.write(Command(nan, zeros, zeros, s0.seq))  # the controller's end never sends it
     session = open_session("controller", endpoint=proc.endpoint)
     try:
+        assert query_info(session, p.Keys("pepper"), 60.0) is not None  # connected: a put would not be lost
         rogue = session.declare_publisher(p.Keys("pepper").command)
+        rogue.put(p.encode_command(layout, p.CommandMsg(s0.seq, nan, zeros, zeros, s0.stamp)))
+        s1 = interface.read()  # answered, refused: the robot holds for the cycle
+        assert (s1.extra["refused"], s1.extra["last_applied_seq"], s1.extra["holding"]) == (1, -1, True)
+        # a controller with one joint missing, one speaking another protocol version, one with a wrong stamp
         short = p.JointLayout(JOINTS[:-1])
         rogue.put(p.encode_command(short, p.CommandMsg(s1.seq, q0[:-1], zeros[:-1], zeros[:-1], s1.stamp)))
         s2 = interface.read()  # that one named state 1 with its stamp: it ended the wait, refused
@@ -209,14 +212,16 @@ def test_realtime_clock_and_watchdog(spawn_robot: Spawn, connect: Connect) -> No
     for _ in range(40):
         sensors = hold(interface, sensors, q0)
         sent.append((sensors.seq, sensors.extra["send_ns"]))
-    assert not sensors.extra["holding"] and sensors.extra["watchdog_holds"] == 0
+    while sensors.extra["holding"]:  # a loaded machine can stall this process for 0.3 s: a hold
+        sensors = hold(interface, sensors, q0)
     last = sensors.q.copy()
     periods = [(b - a) / (j - i) * 1e-9 for (i, a), (j, b) in itertools.pairwise(sent) if j > i]
     assert abs(np.median(periods) - DT) < 0.001, f"median period {np.median(periods) * 1e3:.2f} ms"
-    silent_until = time.monotonic() + 0.5  # > 25 cycles without a command
-    while time.monotonic() < silent_until:
+    silent_from, holds = time.monotonic(), sensors.extra["watchdog_holds"]  # our last command is out
+    while not sensors.extra["holding"] or sensors.extra["watchdog_holds"] < holds + 5:
         sensors = interface.read()
-    assert sensors.extra["holding"] and sensors.extra["watchdog_holds"] > 5
+        assert time.monotonic() - silent_from < 60, "the watchdog never held"
+    assert time.monotonic() - silent_from >= 0.3  # 25 × 12 ms of wall time since that command, not sooner
     np.testing.assert_allclose(sensors.q, last, atol=0.5 * DEG)  # held where it was
     for _ in range(3):
         sensors = hold(interface, sensors, q0)

@@ -101,11 +101,14 @@ class ZenohInterface(RobotInterface):
             self._where = self.cfg.endpoint if explicit else self.cfg.zenoh_config
             self._connect(self.cfg.connect_timeout)
             # history: a token declared before this subscriber is reported too (a plain query can miss it)
-            s.liveliness().declare_subscriber(k.alive_robot, self._on_robot_alive, history=True)
+            # Kept: a dropped token is undeclared (the robot then saw its controller leave at once).
+            self._alive_sub = s.liveliness().declare_subscriber(
+                k.alive_robot, self._on_robot_alive, history=True
+            )
             self._publisher = s.declare_publisher(
                 k.command, express=True, congestion_control=zenoh.CongestionControl.BLOCK
             )
-            s.liveliness().declare_token(k.alive_controller)
+            self._token = s.liveliness().declare_token(k.alive_controller)
             # The first truth may come with the robot's next republish of state 0 (every 0.1 s).
             self._pending = self._received(self._next(self.cfg.connect_timeout), truth_wait=0.3)
         except BaseException:
