@@ -34,7 +34,7 @@ CONTROLLER = """\
 robot: pepper
 timestep: 0.012
 integration: open_loop
-interface: {{type: zenoh, endpoint: "tcp/127.0.0.1:{port}", timeout: 2.0}}
+interface: {{type: zenoh, endpoint: "tcp/127.0.0.1:{port}", timeout: 2.0, connect_timeout: 60}}
 tasks:
   - type: posture
     stiffness: 20.0

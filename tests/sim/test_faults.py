@@ -35,7 +35,7 @@ TASKQP = str(Path(sys.executable).with_name("taskqp"))
 CONTROLLER_YAML = """\
 robot: pepper
 timestep: 0.012
-interface: {{type: zenoh, endpoint: "tcp/127.0.0.1:{port}", timeout: 2.0{extra}}}
+interface: {{type: zenoh, endpoint: "tcp/127.0.0.1:{port}", timeout: 2.0, connect_timeout: 60{extra}}}
 tasks:
   - type: posture
     target: {{HeadYaw: 3.0}}  # rad, beyond the limit (2.09): the constraint stops it there

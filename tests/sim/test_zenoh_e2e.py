@@ -306,7 +306,7 @@ CONTROLLER_YAML = """\
 robot: pepper
 timestep: 0.012
 duration: 0.6
-interface: {{type: zenoh, endpoint: "{endpoint}", timeout: 2.0}}
+interface: {{type: zenoh, endpoint: "{endpoint}", timeout: 2.0, connect_timeout: 60}}
 tasks:
   - type: posture
     target: {{HeadYaw: 0.3}}
@@ -430,7 +430,7 @@ def test_ground_truth_is_logged_when_asked(spawn_robot: Spawn, tmp_path: Path) -
     proc = spawn_robot("--scenario", str(ETC / "scenarios" / "push_left_forearm.yaml"))
     config = tmp_path / "truth.yaml"
     yaml_text = CONTROLLER_YAML.format(endpoint=proc.endpoint).replace("duration: 0.6", "duration: 3.0")
-    config.write_text(yaml_text.replace("timeout: 2.0}", "timeout: 2.0, truth: true}"))
+    config.write_text(yaml_text.replace("connect_timeout: 60}", "connect_timeout: 60, truth: true}"))
     log = tmp_path / "truth.parquet"
     taskqp = str(Path(sys.executable).with_name("taskqp"))
     run = subprocess.run(
