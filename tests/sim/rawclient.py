@@ -39,7 +39,7 @@ class RawClient:
     def __init__(self, endpoint: str, *, token: bool = True, config: str | None = None) -> None:
         self.session = open_session("controller", config, endpoint=endpoint)
         self._states = self.session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(4096))
-        info = query_info(self.session, KEYS, 20.0)
+        info = query_info(self.session, KEYS, 120.0)  # a robot process starting on a loaded machine
         assert info is not None, "the robot process did not answer info"
         self.info = info
         self.publisher = self.session.declare_publisher(

@@ -79,7 +79,7 @@ def test_robot_killed_the_controller_says_so_waits_and_resumes(spawn_robot: Spaw
     err: list[tuple[float, str]] = []
     _lines(run.stderr, err)
     try:
-        _wait_for(lambda: "controller connected" in first.output(), 60, "the controller")
+        _wait_for(lambda: "controller connected" in first.output(), 180, "the controller")
         time.sleep(1.0)  # stepping
         first.popen.kill()
         killed = time.monotonic()
@@ -89,7 +89,7 @@ def test_robot_killed_the_controller_says_so_waits_and_resumes(spawn_robot: Spaw
         assert said_at - killed < 1.0, f"{said_at - killed:.2f} s: {line}"
         assert line.startswith("taskqp: robot process on taskqp/pepper left") and len(err) == 1, err
         second = spawn_robot("--max-cycles", "50", port=port)
-        assert second.popen.wait(60) == 0  # the controller answered its 50 cycles
+        assert second.popen.wait(180) == 0  # the controller answered its 50 cycles
         out = second.output()
         assert "stopped after 50 cycles" in out and "refused 0" in out, out
         assert run.poll() is None  # and waits again
@@ -111,7 +111,7 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
     sub = watcher.declare_subscriber(KEYS.state, _collect(states))
     run = subprocess.Popen([TASKQP, "run", str(config)], stderr=subprocess.DEVNULL)
     try:
-        _wait_for(lambda: bool(states) and states[-1].last_applied_seq > 200, 60, "200 commands applied")
+        _wait_for(lambda: bool(states) and states[-1].last_applied_seq > 200, 180, "200 commands applied")
         run.kill()
         run.wait(10)
         time.sleep(0.5)
@@ -156,7 +156,7 @@ class FaultyRelay:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         s = self.session
-        info = query_info(s, KEYS, 20.0)  # the robot's, served as is (a get inside a callback would block)
+        info = query_info(s, KEYS, 120.0)  # the robot's, served as is (a get inside a callback would block)
         assert info is not None
         self._info = info.to_json()
         self._entities = [

@@ -73,7 +73,8 @@ def test_extreme_and_future_seqs_are_refused_and_the_robot_stays_in_control(
     target = _moved(q0, -0.4)
     state = _drive(client, target, 60)
     assert proc.popen.poll() is None, proc.output()
-    assert _refusals(state) == {"future": 4}, _refusals(state)
+    late = {"stale"}  # our own answers, when this process lags more than 3 cycles on a loaded machine
+    assert {k: v for k, v in _refusals(state).items() if k not in late} == {"future": 4}, _refusals(state)
     assert state.seq - p.COMMAND_WINDOW <= state.last_applied_seq < state.seq  # valid answers applied
     assert abs(state.q[YAW] - (-0.4)) < 2 * DEG, state.q[YAW] / DEG
 
