@@ -105,13 +105,18 @@ def main() -> int:
                     f"seq {s.seq}: missed {s.counters.missed_cycles}, refused {s.counters.refused}",
                     flush=True,
                 )
-            rss1 = {"robot": rss_mb(robot.pid), "controller": rss_mb(controller.pid)}
+            early = robot.poll() is not None or controller.poll() is not None
+            rss1 = {} if early else {"robot": rss_mb(robot.pid), "controller": rss_mb(controller.pid)}
         finally:
             controller.terminate()
             _, err = controller.communicate(timeout=30)
             robot.terminate()
             robot.wait(30)
             session.close()
+    if early:
+        codes = f"robot {robot.returncode}, controller {controller.returncode}"
+        print(f"a process ended early ({codes}): {err.strip()}")
+        return 1
     with lock:
         seq, send, missed = (np.array(column, dtype=float) for column in zip(*samples[first:], strict=True))
         final = last[0]
