@@ -257,13 +257,14 @@ def test_dropped_delayed_duplicated_reordered_messages_are_never_acted_on_when_s
 def test_a_failed_qp_holds_flagged_and_logged_and_nothing_non_finite_leaves(
     spawn_robot: Spawn, connect: Connect, tmp_path: Path
 ) -> None:
-    """A task that makes every QP non-finite (a NaN target): the controller holds, flags and logs each
-    failure, and the robot process receives only finite commands (it counts any other as refused)."""
+    """A task that makes every QP non-finite (a target of 1e308 rad: finite, as the config requires,
+    but its error times the stiffness overflows): the controller holds, flags and logs each failure,
+    and the robot process receives only finite commands (it counts any other as refused)."""
     import pyarrow.parquet as pq
 
     robot = spawn_robot()
     config = tmp_path / "nan.yaml"
-    text = CONTROLLER_YAML.format(port=robot.port, extra="").replace("HeadYaw: 3.0", "HeadYaw: .nan")
+    text = CONTROLLER_YAML.format(port=robot.port, extra="").replace("HeadYaw: 3.0", "HeadYaw: 1.0e308")
     config.write_text(text + "duration: 0.6\n")
     log = tmp_path / "nan.parquet"
     run = subprocess.run(
