@@ -127,7 +127,7 @@ class ZenohInterface(RobotInterface):
                     f"no robot process answered on {self.keys.info} within {timeout} s "
                     f"({self._where}); start one with `taskqp sim {self.keys.robot}`"
                 )
-            if self._closed.is_set() or self.stop_requested():
+            if info is None and (self._closed.is_set() or self.stop_requested()):  # waiting for ever
                 raise InterfaceError(f"stopped while waiting for the robot process on {self.keys.prefix}")
         info.check(self.layout, self.timestep)
         self.info = info
