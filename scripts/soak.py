@@ -90,6 +90,9 @@ def main() -> int:
         try:
             total = args.minutes * 60
             warmup = min(60.0, total / 10)
+            deadline = time.monotonic() + 300
+            while not (last and last[0].last_applied_seq > 100) and time.monotonic() < deadline:
+                time.sleep(0.1)  # both processes up and stepping: their memory is loaded
             time.sleep(warmup)
             rss0 = {"robot": rss_mb(robot.pid), "controller": rss_mb(controller.pid)}
             with lock:
