@@ -48,17 +48,19 @@ class RobotProc:
 
 @pytest.fixture
 def spawn_robot(tmp_path: Path) -> Iterator[Callable[..., RobotProc]]:
-    """``spawn_robot(*sim_args)`` starts ``python -m taskqp.sim.process pepper --port N *sim_args``."""
+    """``spawn_robot(*sim_args, port=None, cwd=None)`` starts ``python -m taskqp.sim.process pepper
+    --port N *sim_args`` (on a free port unless given one)."""
     procs: list[RobotProc] = []
 
-    def spawn(*args: str) -> RobotProc:
-        port = free_loopback_port()
-        log = tmp_path / f"robot-{port}.log"
+    def spawn(*args: str, port: int | None = None, cwd: Path | None = None) -> RobotProc:
+        port = port or free_loopback_port()
+        log = tmp_path / f"robot-{port}-{len(procs)}.log"
         with log.open("wb") as out:
             popen = subprocess.Popen(
                 [sys.executable, "-m", "taskqp.sim.process", "pepper", "--port", str(port), *args],
                 stdout=out,
                 stderr=subprocess.STDOUT,
+                cwd=cwd,
             )
         proc = RobotProc(popen, port, log)
         procs.append(proc)
@@ -83,8 +85,9 @@ def connect() -> Iterator[Callable[..., tuple[ZenohInterface, Sensors]]]:
     def make(
         proc: RobotProc, joint_names: list[str] | None = None, timestep: float = DT, **config: Any
     ) -> tuple[ZenohInterface, Sensors]:
+        # A robot process starting on a loaded machine (load 16 on 2 cores) took more than 10 s.
         cfg = ZenohInterface.Config.model_validate(
-            {"type": "zenoh", "robot": "pepper", "endpoint": proc.endpoint, **config}
+            {"type": "zenoh", "robot": "pepper", "endpoint": proc.endpoint, "connect_timeout": 60.0, **config}
         )
         interface = ZenohInterface(cfg, joint_names or sim_joint_names(), timestep, None)
         interfaces.append(interface)

@@ -140,30 +140,35 @@ def test_refused_and_clamped_commands_are_counted(spawn_robot: Spawn, connect: C
 
     nan = q0.copy()
     nan[JOINTS.index("HeadYaw")] = np.nan
-    s1 = hold(interface, s0, nan)
-    assert (s1.extra["refused"], s1.extra["last_applied_seq"], s1.extra["holding"]) == (1, -1, True)
-
-    # a controller with one joint missing, and one speaking another protocol version
+    with pytest.raises(InterfaceError, match="refusing to send a non-finite command"):
+        interface.write(Command(nan, zeros, zeros, s0.seq))  # the controller's end never sends it
     session = open_session("controller", endpoint=proc.endpoint)
     try:
+        assert query_info(session, p.Keys("pepper"), 60.0) is not None  # connected: a put would not be lost
         rogue = session.declare_publisher(p.Keys("pepper").command)
+        rogue.put(p.encode_command(layout, p.CommandMsg(s0.seq, nan, zeros, zeros, s0.stamp)))
+        s1 = interface.read()  # answered, refused: the robot holds for the cycle
+        assert (s1.extra["refused"], s1.extra["last_applied_seq"], s1.extra["holding"]) == (1, -1, True)
+        # a controller with one joint missing, one speaking another protocol version, one with a wrong stamp
         short = p.JointLayout(JOINTS[:-1])
-        rogue.put(p.encode_command(short, p.CommandMsg(s1.seq, q0[:-1], zeros[:-1], zeros[:-1])))
-        s2 = interface.read()
-        future = bytearray(p.encode_command(layout, p.CommandMsg(s2.seq, q0 + 0.3, zeros, zeros)))
-        future[4] = 2
-        rogue.put(bytes(future))
-        s3 = interface.read()
+        rogue.put(p.encode_command(short, p.CommandMsg(s1.seq, q0[:-1], zeros[:-1], zeros[:-1], s1.stamp)))
+        s2 = interface.read()  # that one named state 1 with its stamp: it ended the wait, refused
+        old = bytearray(p.encode_command(layout, p.CommandMsg(s2.seq, q0 + 0.3, zeros, zeros, s2.stamp)))
+        old[4] = 1
+        rogue.put(bytes(old))
+        rogue.put(p.encode_command(layout, p.CommandMsg(s2.seq, q0 + 0.3, zeros, zeros, s2.stamp + 1)))
+        time.sleep(0.3)  # not answers: the robot still waits for one (and republishes state 2)
     finally:
         session.close()
-    assert (s3.extra["refused"], s3.extra["last_applied_seq"], s3.extra["clamped"]) == (3, -1, 0)
-    np.testing.assert_allclose(s3.q, q0, atol=0.5 * DEG)  # never applied: still where it started
-
     beyond = q0.copy()
     beyond[JOINTS.index("HeadYaw")] = 10.0  # rad, far past the limit
-    s4 = hold(interface, s3, beyond)
-    assert (s4.extra["refused"], s4.extra["clamped"], s4.extra["last_applied_seq"]) == (3, 1, s3.seq)
-    assert not s4.extra["holding"]
+    s3 = hold(interface, s2, beyond)
+    assert s3.seq == s2.seq + 1
+    refusals = {k: v for k, v in s3.extra["refusals"].items() if v}
+    assert refusals == {"non_finite": 1, "joints": 1, "version": 1, "stamp": 1}, refusals
+    assert (s3.extra["refused"], s3.extra["clamped"], s3.extra["last_applied_seq"]) == (4, 1, s2.seq)
+    assert not s3.extra["holding"]
+    np.testing.assert_allclose(s2.q, q0, atol=0.5 * DEG)  # nothing refused was applied
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["kill", "term"])
@@ -207,14 +212,16 @@ def test_realtime_clock_and_watchdog(spawn_robot: Spawn, connect: Connect) -> No
     for _ in range(40):
         sensors = hold(interface, sensors, q0)
         sent.append((sensors.seq, sensors.extra["send_ns"]))
-    assert not sensors.extra["holding"] and sensors.extra["watchdog_holds"] == 0
+    while sensors.extra["holding"]:  # a loaded machine can stall this process for 0.3 s: a hold
+        sensors = hold(interface, sensors, q0)
     last = sensors.q.copy()
     periods = [(b - a) / (j - i) * 1e-9 for (i, a), (j, b) in itertools.pairwise(sent) if j > i]
     assert abs(np.median(periods) - DT) < 0.001, f"median period {np.median(periods) * 1e3:.2f} ms"
-    silent_until = time.monotonic() + 0.5  # > 25 cycles without a command
-    while time.monotonic() < silent_until:
+    silent_from, holds = time.monotonic(), sensors.extra["watchdog_holds"]  # our last command is out
+    while not sensors.extra["holding"] or sensors.extra["watchdog_holds"] < holds + 5:
         sensors = interface.read()
-    assert sensors.extra["holding"] and sensors.extra["watchdog_holds"] > 5
+        assert time.monotonic() - silent_from < 60, "the watchdog never held"
+    assert time.monotonic() - silent_from >= 0.3  # 25 × 12 ms of wall time since that command, not sooner
     np.testing.assert_allclose(sensors.q, last, atol=0.5 * DEG)  # held where it was
     for _ in range(3):
         sensors = hold(interface, sensors, q0)
@@ -299,7 +306,7 @@ CONTROLLER_YAML = """\
 robot: pepper
 timestep: 0.012
 duration: 0.6
-interface: {{type: zenoh, endpoint: "{endpoint}", timeout: 2.0}}
+interface: {{type: zenoh, endpoint: "{endpoint}", timeout: 2.0, connect_timeout: 60}}
 tasks:
   - type: posture
     target: {{HeadYaw: 0.3}}
@@ -423,7 +430,7 @@ def test_ground_truth_is_logged_when_asked(spawn_robot: Spawn, tmp_path: Path) -
     proc = spawn_robot("--scenario", str(ETC / "scenarios" / "push_left_forearm.yaml"))
     config = tmp_path / "truth.yaml"
     yaml_text = CONTROLLER_YAML.format(endpoint=proc.endpoint).replace("duration: 0.6", "duration: 3.0")
-    config.write_text(yaml_text.replace("timeout: 2.0}", "timeout: 2.0, truth: true}"))
+    config.write_text(yaml_text.replace("connect_timeout: 60}", "connect_timeout: 60, truth: true}"))
     log = tmp_path / "truth.parquet"
     taskqp = str(Path(sys.executable).with_name("taskqp"))
     run = subprocess.run(
@@ -486,7 +493,19 @@ def test_taskqp_run_stops_with_one_line_when_the_robot_dies(spawn_robot: Spawn, 
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(3.0)  # connected and stepping
+    # Connected and stepping (a fixed sleep was not enough on a loaded machine: the controller was
+    # still importing when the robot died, and wrote no log).
+    watcher = open_session("controller", endpoint=proc.endpoint)
+    seqs: list[int] = []
+    sub = watcher.declare_subscriber(
+        p.Keys("pepper").state,
+        lambda s: seqs.append(p.decode_state(p.JointLayout(JOINTS), s.payload.to_bytes()).seq),
+    )
+    deadline = time.monotonic() + 120
+    while not (seqs and seqs[-1] > 100) and time.monotonic() < deadline and run.poll() is None:
+        time.sleep(0.05)
+    sub.undeclare()
+    watcher.close()
     assert run.poll() is None, run.communicate()
     proc.popen.kill()
     killed = time.monotonic()
