@@ -33,12 +33,19 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     from taskqp.registry import registry
     from taskqp.robot.model import load_robot
 
+    if args.robot is not None:
+        from taskqp.robot.describe import describe
+
+        print("\n".join(describe(load_robot(args.robot))))
+        return 0
     for entry in registry("robots").entries():
         try:
             robot = load_robot(entry.name)
             detail = f"{robot.nv} joints, frames: {', '.join(robot.module.frames) or '-'}"
         except TaskqpError as exc:
             detail = f"unavailable: {exc}"
+        except Exception as exc:  # a module we did not write must not end the listing
+            detail = f"unavailable: {type(exc).__name__}: {' '.join(str(exc).split())}"
         print(f"{entry.name:12s} ({entry.provider}) {detail}")
     return 0
 
@@ -80,7 +87,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, help="s; overrides the YAML's duration")
     run.add_argument("--log", help="Parquet log file; overrides the YAML's log.path")
     run.set_defaults(func=_cmd_run)
-    sub.add_parser("robots", help="list registered robot modules").set_defaults(func=_cmd_robots)
+    robots = sub.add_parser(
+        "robots", help="list registered robot modules, or inspect one (joints, frames, collision pairs)"
+    )
+    robots.add_argument("robot", nargs="?", help="registered name or module YAML path to inspect")
+    robots.set_defaults(func=_cmd_robots)
     sub.add_parser(
         "plugins", help="list registered tasks, constraints, plugins, interfaces, commands"
     ).set_defaults(func=_cmd_plugins)

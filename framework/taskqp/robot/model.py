@@ -19,6 +19,16 @@ import pinocchio as pin
 from taskqp.errors import ConfigError
 from taskqp.robot.module import RobotModule, load_robot_module
 
+# Which frame a name means when several frame types carry it: links first (what tasks and collision
+# geometry attach to), then frames the URDF adds, then joints.
+FRAME_PRIORITY = (
+    pin.FrameType.BODY,
+    pin.FrameType.OP_FRAME,
+    pin.FrameType.SENSOR,
+    pin.FrameType.FIXED_JOINT,
+    pin.FrameType.JOINT,
+)
+
 
 @dataclass(frozen=True)
 class Limits:
@@ -49,11 +59,22 @@ class RobotModel:
         self.module = module
         self._where = module.source_name
         urdf = module.urdf_path
-        full = pin.buildModelFromUrdf(str(urdf))
+        try:
+            full = pin.buildModelFromUrdf(str(urdf))
+        except (ValueError, RuntimeError) as exc:  # pinocchio's words for a URDF it cannot read
+            reason = f"pinocchio cannot load {urdf}: {exc}"
+            raise ConfigError(reason, file=self._where, loc=("urdf",)) from None
         self._full = full
         names = [full.names[i] for i in range(1, full.njoints)]
         controlled = names if module.joints == "all" else list(module.joints)
         for i, joint in enumerate(controlled):
+            if joint not in names and _has_frame(full, joint, pin.FrameType.FIXED_JOINT):
+                raise ConfigError(
+                    f"joint {joint!r} is not a 1-DoF joint (the URDF makes it fixed); "
+                    "only revolute and prismatic joints can be controlled",
+                    file=self._where,
+                    loc=("joints", i),
+                )
             if joint not in names:
                 raise ConfigError(
                     f"unknown joint {joint!r} (URDF {urdf.name} has: {names})",
@@ -102,14 +123,17 @@ class RobotModel:
             ) from None
 
     def frame_id(self, name: str, *, file: str | None = None, loc: tuple[str | int, ...] = ()) -> int:
-        if not self.model.existFrame(name):
-            known = sorted({f.name for f in self.model.frames})
-            raise ConfigError(
-                f"unknown frame {name!r} (robot {self.module.name} has: {known})",
-                file=file or (self._where if loc and loc[0] == "frames" else None),
-                loc=loc,
-            )
-        return int(self.model.getFrameId(name))
+        """Index of frame ``name``. A URDF may give a link and a joint one name (Unitree Z1's
+        ``gripperStator``): the link wins, then an operational frame, then the joint."""
+        for frame_type in FRAME_PRIORITY:
+            if _has_frame(self.model, name, frame_type):
+                return int(self.model.getFrameId(name, frame_type))
+        known = sorted({f.name for f in self.model.frames})
+        raise ConfigError(
+            f"unknown frame {name!r} (robot {self.module.name} has: {known})",
+            file=file or (self._where if loc and loc[0] == "frames" else None),
+            loc=loc,
+        )
 
     # -- limits --------------------------------------------------------------------------------
     def _full_default_posture(self) -> np.ndarray:
@@ -178,12 +202,19 @@ class RobotModel:
 
         Built on first use (meshes take time to load) with the module's self-collision pairs.
         """
-        full_geom = pin.buildGeomFromUrdf(
-            self._full,
-            str(self._urdf),
-            pin.GeometryType.COLLISION,
-            package_dirs=[str(p) for p in self.module.package_paths],
-        )
+        try:
+            full_geom = pin.buildGeomFromUrdf(
+                self._full,
+                str(self._urdf),
+                pin.GeometryType.COLLISION,
+                package_dirs=[str(p) for p in self.module.package_paths],
+            )
+        except (ValueError, RuntimeError) as exc:  # e.g. a mesh that package_dirs does not reach
+            raise ConfigError(
+                f"collision geometry of {self._urdf.name}: {' '.join(str(exc).split())}",
+                file=self._where,
+                loc=("package_dirs",),
+            ) from None
         locked = [
             self._full.getJointId(n)
             for n in (self._full.names[i] for i in range(1, self._full.njoints))
@@ -241,9 +272,13 @@ class RobotModel:
 
     def _adjacent(self, link_a: str, link_b: str) -> bool:
         """Links on the same joint, or on a joint and its parent joint, count as adjacent."""
-        ja = self.model.frames[self.model.getFrameId(link_a)].parentJoint
-        jb = self.model.frames[self.model.getFrameId(link_b)].parentJoint
+        ja = self.model.frames[self.frame_id(link_a)].parentJoint
+        jb = self.model.frames[self.frame_id(link_b)].parentJoint
         return ja == jb or self.model.parents[ja] == jb or self.model.parents[jb] == ja
+
+
+def _has_frame(model: pin.Model, name: str, frame_type: pin.FrameType) -> bool:
+    return any(f.name == name and f.type == frame_type for f in model.frames)
 
 
 def _srdf_disabled_pairs(path: object) -> set[frozenset[str]]:
