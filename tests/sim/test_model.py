@@ -16,7 +16,7 @@ import yaml
 
 from taskqp.errors import ConfigError
 from taskqp.robot.model import RobotModel
-from taskqp.robot.module import RobotModule, load_robot_module
+from taskqp.robot.module import CollisionPair, LimitOverride, RobotModule, SelfCollision, load_robot_module
 from taskqp.sim.config import SimConfig
 from taskqp.sim.model import SimModel, build_model
 
@@ -196,3 +196,42 @@ def test_shipped_config_is_complete() -> None:
     for key in SimConfig.model_fields:
         if key != "source":
             assert f"{key}:" in text, key
+
+
+def test_the_simulator_reads_the_controllers_robot_facts(
+    robot: tuple[RobotModule, SimModel, pin.Model],
+) -> None:
+    """Self-collision pairs (panda: `auto` with an SRDF), limits and the default posture come from
+    `RobotModel`, so what MuJoCo lets touch is exactly what the controller avoids."""
+    module, sim, _ = robot
+    controller = RobotModel(module)
+    m = sim.model
+    touching = {
+        frozenset((m.body(m.geom_bodyid[m.pair_geom1[i]]).name, m.body(m.geom_bodyid[m.pair_geom2[i]]).name))
+        for i in range(m.npair)
+    }
+    assert touching == {frozenset(p) for p in controller.collision_link_pairs}
+    assert m.npair == len(controller.collision_pairs)  # one MuJoCo pair per pair of geometries
+    np.testing.assert_array_equal(sim.lower, controller.limits.lower)
+    np.testing.assert_array_equal(sim.upper, controller.limits.upper)
+    np.testing.assert_array_equal(sim.default_q, controller.default_q)
+
+
+def test_the_simulator_refuses_what_the_controller_refuses(tmp_path: Path) -> None:
+    """A pair naming a link without collision geometry (Pepper's l_gripper frame) is one error, the
+    controller's, from both; a limit override reaches the simulator's clamp."""
+    module = load_robot_module("pepper")
+    lowered = module.model_copy(update={"limits": {**module.limits, "LElbowRoll": LimitOverride(lower=-1.0)}})
+    sim = build_model(lowered, SimConfig.load(PEPPER_SIM))
+    assert sim.lower[sim.joint_names.index("LElbowRoll")] == -1.0
+    bad = module.model_copy(
+        update={"self_collision": SelfCollision(pairs=[CollisionPair(body1="l_gripper", body2="Head")])}
+    )
+    with pytest.raises(ConfigError) as from_controller:
+        RobotModel(bad).collision_pairs  # noqa: B018
+    with pytest.raises(ConfigError) as from_simulator:
+        build_model(bad, SimConfig.load(PEPPER_SIM))
+    assert str(from_simulator.value) == str(from_controller.value)
+    assert "self_collision.pairs[0].body1: link 'l_gripper' has no collision geometry" in str(
+        from_simulator.value
+    )

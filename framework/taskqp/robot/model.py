@@ -180,6 +180,15 @@ class RobotModel:
         q = np.array([full_q[self._full.joints[self._full.getJointId(n)].idx_q] for n in self.joint_names])
         return np.clip(q, self.limits.lower, self.limits.upper)
 
+    @property
+    def locked_posture(self) -> dict[str, float]:
+        """rad (m), the value each joint that is not controlled is locked at, by URDF joint name."""
+        q = self._full_default_posture()
+        full = self._full
+        names = (full.names[i] for i in range(1, full.njoints))
+        locked = (n for n in names if n not in self.joint_names)
+        return {n: float(q[full.joints[full.getJointId(n)].idx_q]) for n in locked}
+
     def random_configuration(self, rng: np.random.Generator, margin: float = 0.0) -> np.ndarray:
         """Uniform within limits shrunk by ``margin`` × range on each side."""
         span = self.limits.upper - self.limits.lower
@@ -229,6 +238,11 @@ class RobotModel:
                 obj.geometry.buildConvexRepresentation(False)
                 obj.geometry = obj.geometry.convex
         return geom, self._add_collision_pairs(geom)
+
+    @property
+    def collision_link_pairs(self) -> list[tuple[str, str]]:
+        """The self-collision pairs as link names, each once: what the simulator lets touch."""
+        return list(dict.fromkeys((p.body1, p.body2) for p in self.collision_pairs))
 
     def link_of_geometry(self, geom: pin.GeometryModel, index: int) -> str:
         return str(self.model.frames[geom.geometryObjects[index].parentFrame].name)

@@ -137,8 +137,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     recorder = _recorder(robot, args.record) if args.record else None
     session = open_session("robot", args.zenoh_config, port=args.port)
     try:
-        lower, upper = robot.sim_model.lower, robot.sim_model.upper
-        initial = np.clip([module.default_posture.get(n, 0.0) for n in robot.joint_names], lower, upper)
+        initial = robot.sim_model.default_q
         process = RobotProcess(robot, module.name, session, options, recorder, initial_q=initial)
         install_signal_handlers(process)
         process.run()

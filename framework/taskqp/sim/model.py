@@ -43,6 +43,7 @@ class SimModel:
     lower: np.ndarray  # rad, joint limits used to clamp commands (module overrides applied)
     upper: np.ndarray
     effort: np.ndarray  # N·m, torque saturation (stiffness × effort limit)
+    default_q: np.ndarray  # rad, the module's default posture (RobotModel.default_q)
     motor_qpos: np.ndarray  # qpos address of each motor hinge
     motor_dof: np.ndarray  # dof address of each motor hinge
     gap_joints: np.ndarray  # indices into joint_names of the joints that have a gap hinge
@@ -72,33 +73,41 @@ def build_model(module: RobotModule, config: SimConfig) -> SimModel:
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
 
-    urdf_joints = [j for j in spec.joints if j.type in _LOCKABLE]
-    by_name = {j.name: j for j in urdf_joints}
-    controlled = _controlled_names(module, [j.name for j in urdf_joints])
+    robot = RobotModel(module)  # joints, limits, locked posture and pairs: the controller's facts
+    urdf_joints = {j.name: j for j in spec.joints if j.type in _LOCKABLE}
+    controlled = robot.joint_names
+    missing = [n for n in controlled if n not in urdf_joints]
+    if missing:
+        raise ConfigError(
+            f"not movable joints of the URDF in MuJoCo: {missing}", file=module.source_name, loc=("joints",)
+        )
     config.check_joints(controlled)
-    locked = [j for j in urdf_joints if j.name not in controlled]
+    locked = robot.locked_posture
     for equality in list(spec.equalities):  # URDF mimic joints; a locked joint has nothing to couple
-        if {equality.name1, equality.name2} & {j.name for j in locked}:
+        if {equality.name1, equality.name2} & set(locked):
             spec.delete(equality)
-    for joint in locked:
-        _lock(spec, joint, _default_value(module, joint))
+    for name, value in locked.items():
+        if name in urdf_joints:
+            _lock(spec, urdf_joints[name], value)
 
-    lower, upper, effort = [], [], []
-    for name in controlled:
-        joint = by_name[name]
+    limits = robot.limits
+    effort = []
+    for i, name in enumerate(controlled):
+        joint = urdf_joints[name]
         if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
             raise ConfigError(
                 "the simulator drives revolute joints only", file=module.source_name, loc=("joints",)
             )
-        lo, hi, eff = _limits(module, joint)
+        if not np.isfinite(limits.effort[i]):
+            raise ConfigError(
+                f"{name}: a controlled joint needs an effort limit", file=module.source_name, loc=("limits",)
+            )
         act = config.actuators.for_joint(name)
-        lower.append(lo)
-        upper.append(hi)
-        effort.append(act.stiffness * eff)
-        _add_motor(spec, joint, act, config, lo, hi, act.stiffness * eff)
+        effort.append(act.stiffness * limits.effort[i])
+        _add_motor(spec, joint, act, config, limits.lower[i], limits.upper[i], effort[-1])
 
     _add_scene(spec, config)
-    _set_contacts(spec, module)
+    _set_contacts(spec, robot.collision_link_pairs)
     try:
         model = spec.compile()
     except ValueError as exc:
@@ -110,9 +119,10 @@ def build_model(module: RobotModule, config: SimConfig) -> SimModel:
     return SimModel(
         model=model,
         joint_names=controlled,
-        lower=np.array(lower),
-        upper=np.array(upper),
+        lower=limits.lower.copy(),
+        upper=limits.upper.copy(),
         effort=np.array(effort),
+        default_q=robot.default_q.copy(),
         motor_qpos=model.jnt_qposadr[motor_jnt].copy(),
         motor_dof=model.jnt_dofadr[motor_jnt].copy(),
         gap_joints=np.array(gap_joints, dtype=int),
@@ -165,44 +175,6 @@ def _resolve_mesh(uri: str, base: Path, package_paths: list[Path]) -> Path | Non
     path = Path(uri.removeprefix("file://"))
     path = path if path.is_absolute() else base / path
     return path if path.exists() else None
-
-
-def _controlled_names(module: RobotModule, urdf_joints: list[str]) -> list[str]:
-    """The controller's joint order (pinocchio's), so both ends of the wire agree by construction."""
-    names = RobotModel(module).joint_names
-    missing = [n for n in names if n not in urdf_joints]
-    if missing:
-        raise ConfigError(
-            f"not movable joints of the URDF in MuJoCo: {missing}", file=module.source_name, loc=("joints",)
-        )
-    return names
-
-
-def _limits(module: RobotModule, joint: mujoco.MjsJoint) -> tuple[float, float, float]:
-    lo, hi = (float(v) for v in joint.range)
-    eff = float(joint.actfrcrange[1])
-    override = module.limits.get(joint.name)
-    if override is not None:
-        lo = override.lower if override.lower is not None else lo
-        hi = override.upper if override.upper is not None else hi
-        eff = override.effort if override.effort is not None else eff
-    if not lo < hi:
-        raise ConfigError(
-            "a controlled joint needs position limits", file=module.source_name, loc=("joints",)
-        )
-    if eff <= 0:
-        raise ConfigError(
-            f"{joint.name}: a controlled joint needs an effort limit",
-            file=module.source_name,
-            loc=("limits",),
-        )
-    return lo, hi, eff
-
-
-def _default_value(module: RobotModule, joint: mujoco.MjsJoint) -> float:
-    value = module.default_posture.get(joint.name, 0.0)
-    lo, hi = joint.range
-    return float(np.clip(value, lo, hi)) if lo < hi else value
 
 
 def _lock(spec: mujoco.MjSpec, joint: mujoco.MjsJoint, value: float) -> None:
@@ -312,10 +284,10 @@ def _add_scene(spec: mujoco.MjSpec, config: SimConfig) -> None:
         )
 
 
-def _set_contacts(spec: mujoco.MjSpec, module: RobotModule) -> None:
+def _set_contacts(spec: mujoco.MjSpec, pairs: list[tuple[str, str]]) -> None:
     """Robot geoms touch the scene (floor, obstacles) through contype/conaffinity bits, and each other
-    only in the module's self-collision pairs: primitive shapes overlap at most joints, and a pair
-    list is what the controller also avoids."""
+    only in the module's self-collision pairs (``RobotModel.collision_link_pairs``, the ones the
+    controller avoids): primitive shapes overlap at most joints."""
     robot_geoms: dict[str, list[str]] = {}
     for geom in spec.geoms:
         if geom.contype == 0 and geom.conaffinity == 0:
@@ -329,55 +301,10 @@ def _set_contacts(spec: mujoco.MjSpec, module: RobotModule) -> None:
             geom.name = f"{body.name}/collision{len(names)}"
         names.append(geom.name)
         geom.contype, geom.conaffinity = _ROBOT, _SCENE
-    for body1, body2 in _self_pairs(spec, module):
+    for body1, body2 in pairs:
         for g1 in robot_geoms.get(body1, []):
             for g2 in robot_geoms.get(body2, []):
                 spec.add_pair(geomname1=g1, geomname2=g2)
-
-
-def _self_pairs(spec: mujoco.MjSpec, module: RobotModule) -> list[tuple[str, str]]:
-    sc = module.self_collision
-    links = {b.name for b in spec.bodies if b.name != "world"}
-    if sc.mode == "pairs":
-        pairs = [(p.body1, p.body2) for p in sc.pairs]
-        for i, pair in enumerate(pairs):
-            for link in pair:
-                if link not in links:
-                    raise ConfigError(
-                        f"unknown link {link!r}", file=module.source_name, loc=("self_collision", "pairs", i)
-                    )
-        return pairs
-    # auto: every pair of links not joined by one joint; fixed links count as part of their parent.
-    excluded = {frozenset(p) for p in sc.exclude} | _srdf_disabled(module)
-    bodies = {b.name: b for b in spec.bodies}
-
-    def group(link: str) -> str:
-        body = bodies[link]
-        while not body.joints and body.parent.name != "world":
-            body = body.parent
-        return str(body.name)
-
-    def parent_group(link: str) -> str | None:
-        parent = bodies[group(link)].parent.name
-        return None if parent == "world" else group(parent)
-
-    names = sorted(links)
-    out = []
-    for i, a in enumerate(names):
-        for b in names[i + 1 :]:
-            ga, gb = group(a), group(b)
-            adjacent = ga == gb or parent_group(a) == gb or parent_group(b) == ga
-            if not adjacent and frozenset((a, b)) not in excluded:
-                out.append((a, b))
-    return out
-
-
-def _srdf_disabled(module: RobotModule) -> set[frozenset[str]]:
-    if module.self_collision.srdf is None:
-        return set()
-    path = module.resolve_path(module.self_collision.srdf, "self_collision")
-    root = ET.parse(path).getroot()
-    return {frozenset((e.get("link1", ""), e.get("link2", ""))) for e in root.iter("disable_collisions")}
 
 
 def _rpy_quat(rpy: tuple[float, float, float]) -> np.ndarray:
