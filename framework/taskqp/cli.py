@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -11,21 +12,40 @@ from typing import Any
 from taskqp.errors import TaskqpError
 from taskqp.stopping import stop_on_signals
 
+EXIT_FAILED_RUN = 1  # the run went through but the solver failed on too many steps
 EXIT_USAGE = 2
+PROGRESS_DELAY = 3.0  # s of wall time before `taskqp run` shows a progress bar
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
     from taskqp.controller import Controller
 
     controller = Controller.from_yaml(args.config, log_path=args.log)
-    with stop_on_signals() as stop_requested:
-        steps = controller.run(args.duration, should_stop=stop_requested)
+    duration = args.duration if args.duration is not None else controller.config.duration
+    total = None if duration is None else round(duration / controller.dt)
+    # Shown on a terminal once a run has taken PROGRESS_DELAY s; robot time, in steps.
+    with (
+        stop_on_signals() as stop_requested,
+        tqdm(total=total, unit="step", delay=PROGRESS_DELAY, leave=False, disable=None) as bar,
+    ):
+        steps = controller.run(args.duration, should_stop=stop_requested, on_step=lambda _: bar.update())
     errors = ", ".join(f"{n}={t.error_norm():.4g}" for n, t in controller.tasks.items())
+    stats = controller.stats
     print(
         f"ran {steps} steps ({steps * controller.dt:.3f} s) on {controller.robot.module.name}; "
-        f"task errors: {errors or 'none'}; solver failures: {controller.solver_failures}"
-        + (f"; log: {controller.log.path}" if controller.log is not None else "")
+        f"task errors: {errors or 'none'}; {stats.summary()}"
+        + (f"; log: {controller.log_path}" if controller.log_path else "")
     )
+    limit = controller.config.max_failed_share
+    if stats.failed_share > limit:
+        print(
+            f"taskqp: error: the solver failed on {100 * stats.failed_share:.1f} % of the steps, more than "
+            f"max_failed_share = {limit:g} ({controller.file})",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED_RUN
     return 0
 
 
@@ -119,7 +139,18 @@ def add_registered_commands(subparsers: Any) -> None:
         entry.load()(subparsers)
 
 
+def _warnings_to_stderr() -> None:
+    """taskqp's warnings (e.g. the first solver failure) as ``taskqp: warning: ...`` lines on stderr."""
+    logger = logging.getLogger("taskqp")
+    if not logger.handlers:
+        handler = logging.StreamHandler()
+        handler.setFormatter(logging.Formatter("taskqp: warning: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.WARNING)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    _warnings_to_stderr()
     try:
         parser = build_parser()
     except TaskqpError as exc:  # a broken or clashing third-party command

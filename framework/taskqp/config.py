@@ -34,6 +34,8 @@ class ControllerConfig(BaseModel):
     timestep: float = Field(0.012, gt=0)  # s; 12 ms is Pepper's DCM cycle
     integration: Literal["open_loop", "closed_loop"] = "open_loop"  # open loop: from the desired state
     duration: float | None = Field(None, gt=0)  # s; None: until stopped
+    # Share of steps the solver may fail (command held) before `taskqp run` exits with code 1.
+    max_failed_share: float = Field(0.05, ge=0, le=1)
     interface: dict[str, Any] = {"type": "kinematic"}
     solver: SolverConfig = SolverConfig()
     tasks: list[dict[str, Any]] = []

@@ -12,8 +12,10 @@ and tells the plugins; it never sends an unsolved command.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +33,8 @@ from taskqp.robot.model import RobotModel, load_robot
 from taskqp.robot.state import RobotState
 from taskqp.solver.qp import TaskQP
 from taskqp.tasks.base import Task
+
+_log = logging.getLogger("taskqp.controller")
 
 STAGES = (
     "read",
@@ -68,6 +72,47 @@ def _add_unique(named: dict[str, Any], item: Any, file: str | None, loc: tuple[s
     named[item.name] = item
 
 
+@dataclass
+class RunStats:
+    """What a run went through, for its summary: failures, held steps, relaxed rows."""
+
+    steps: int = 0
+    held: int = 0  # steps whose command was held (the solver failed)
+    longest_hold: int = 0  # most held steps in a row
+    first_failure: str | None = None  # "t = … s: <reason>"
+    relaxed_rows: int = 0  # rows brought within the box's reach, summed over steps
+    relaxed_steps: int = 0
+    _hold_run: int = field(default=0, repr=False)
+
+    def count(self, ctrl: Controller, relaxed_rows: int) -> None:
+        self.steps += 1
+        if ctrl.solver_failed:
+            self.held += 1
+            self._hold_run += 1
+            self.longest_hold = max(self.longest_hold, self._hold_run)
+            if self.first_failure is None:
+                self.first_failure = f"t = {ctrl.time:.3f} s: {ctrl.last_error}"
+        else:
+            self._hold_run = 0
+        self.relaxed_rows += relaxed_rows
+        self.relaxed_steps += relaxed_rows > 0
+
+    @property
+    def failed_share(self) -> float:
+        return self.held / self.steps if self.steps else 0.0
+
+    def summary(self) -> str:
+        """One line: held steps (share, longest run, first reason) and relaxed rows."""
+        if self.held:
+            failures = (
+                f"solver failed on {self.held} of {self.steps} steps ({100 * self.failed_share:.1f} %, "
+                f"longest {self.longest_hold} in a row; first at {self.first_failure}), command held"
+            )
+        else:
+            failures = f"solver failures: 0 of {self.steps} steps"
+        return f"{failures}; relaxed rows: {self.relaxed_rows} in {self.relaxed_steps} steps"
+
+
 class Controller:
     """Owns the robot state, the tasks, constraints, solver, plugins, interface and log."""
 
@@ -102,6 +147,7 @@ class Controller:
         self.last_error: SolverError | None = None
         self.datastore = DataStore()
         self.timings = dict.fromkeys(STAGES, 0.0)  # µs, last iteration
+        self.stats = RunStats()  # since start()
 
         self.tasks: dict[str, Task] = {}
         for i, data in enumerate(config.tasks):
@@ -113,10 +159,7 @@ class Controller:
                 "constraints", data, file, ("constraints", i), lambda cls, cfg: cls(cfg, self.robot, self.dt)
             )
             _add_unique(self.constraints, c, file, ("constraints", i))
-        try:
-            self.qp = TaskQP(list(self.tasks.values()), list(self.constraints.values()), nv, config.solver)
-        except ConfigError as exc:
-            raise exc.located(file=file) from None
+        self.qp = self._make_qp()
         plugins: dict[str, Plugin] = {}
         for i, data in enumerate(config.plugins):
             plugin = _build("plugins", data, file, ("plugins", i), lambda cls, cfg: cls(cfg, self))
@@ -129,7 +172,7 @@ class Controller:
             ("interface",),
             lambda cls, cfg: cls(cfg, self.robot.joint_names, self.dt, self.robot),
         )
-        self._log_path = log_path if log_path is not None else config.log.path
+        self.log_path = log_path if log_path is not None else config.log.path
         self.log: ParquetLog | None = None
         self._started = False
 
@@ -138,23 +181,52 @@ class Controller:
         config, file = load_controller_config(path)
         return cls(config, file=file, log_path=log_path)
 
+    def _make_qp(self) -> TaskQP:
+        try:
+            return TaskQP(
+                list(self.tasks.values()), list(self.constraints.values()), self.robot.nv, self.config.solver
+            )
+        except ConfigError as exc:
+            raise exc.located(file=self.file) from None
+
     # -- lifecycle -----------------------------------------------------------------------------
     def start(self) -> None:
-        """Connect, take the measured posture as q_d (q̇_d = 0), reset tasks, constraints, plugins."""
-        self.sensors = self.interface.start(self.robot.default_q)
-        self.q_measured = self.sensors.q.copy()
-        self.q_d[:] = np.clip(self.q_measured, self.robot.limits.lower, self.robot.limits.upper)
-        self.qdot_d[:] = 0.0
-        self.state.update(self.q_d, self.qdot_d)
-        for task in self.tasks.values():
-            task.reset(self.state)
-        for c in self.constraints.values():
-            c.reset(self.state)
-        for plugin in self.plugins:
-            plugin.reset(self)
-        if self._log_path:
-            self.log = ParquetLog(
-                self._log_path,
+        """Connect, take the measured posture as q_d (q̇_d = 0); reset the clock, the counters, the
+        solver (cold), tasks, constraints and plugins; open the log. A started controller is stopped
+        first, so start → stop → start runs the same steps again. If any of it fails, what was opened
+        is released before the error propagates."""
+        if self._started:
+            self.stop()
+        self.time, self.iteration = 0.0, 0
+        self.solver_failures, self.solver_failed, self.last_error = 0, False, None
+        self.stats = RunStats()
+        self.qddot_d[:] = 0.0
+        self.tau_d[:] = 0.0
+        self.timings = dict.fromkeys(STAGES, 0.0)
+        self.qp = self._make_qp()  # no warm start, no state carried over from the last run
+        self._started = True  # from here on, stop() has something to release
+        try:
+            self.sensors = self.interface.start(self.robot.default_q)
+            self.q_measured = self.sensors.q.copy()
+            self.q_d[:] = np.clip(self.q_measured, self.robot.limits.lower, self.robot.limits.upper)
+            self.qdot_d[:] = 0.0
+            self.state.update(self.q_d, self.qdot_d)
+            for task in self.tasks.values():
+                task.reset(self.state)
+            for c in self.constraints.values():
+                c.reset(self.state)
+            for plugin in self.plugins:
+                plugin.reset(self)
+            if self.log_path:
+                self.log = self._open_log(self.log_path)
+        except BaseException:
+            self.stop()
+            raise
+
+    def _open_log(self, path: str) -> ParquetLog:
+        try:
+            return ParquetLog(
+                path,
                 self._log_columns(),
                 self.config.log.flush_every,
                 metadata={
@@ -163,27 +235,42 @@ class Controller:
                     "robot": self.robot.module.name,
                 },
             )
-        self._started = True
+        except OSError as exc:  # e.g. a folder where the file should be, no permission
+            raise ConfigError(f"cannot write the log: {exc}", file=self.file, loc=("log", "path")) from None
 
     def stop(self) -> None:
-        """Close the log and the interface; safe to call twice."""
-        if self.log is not None:
-            self.log.close()
-        self.interface.stop()
-        self._started = False
+        """Close the log and the interface (the interface even if closing the log fails); safe to
+        call twice."""
+        log, self.log = self.log, None
+        try:
+            if log is not None:
+                log.close()
+        finally:
+            if self._started:
+                self._started = False
+                self.interface.stop()
 
-    def run(self, duration: float | None = None, *, should_stop: Callable[[], bool] | None = None) -> int:
-        """Start, step for ``duration`` s (config's if None; forever if both None), stop. Returns steps."""
+    def run(
+        self,
+        duration: float | None = None,
+        *,
+        should_stop: Callable[[], bool] | None = None,
+        on_step: Callable[[int], None] | None = None,
+    ) -> int:
+        """Start, step for ``duration`` s (config's if None; forever if both None), stop; ``on_step``
+        is called with the number of steps done after each. Returns the number of steps."""
         duration = duration if duration is not None else self.config.duration
         steps = None if duration is None else round(duration / self.dt)
-        self.start()
         done = 0
         try:
+            self.start()
             while steps is None or done < steps:
                 if should_stop is not None and should_stop():
                     break
                 self.step()
                 done += 1
+                if on_step is not None:
+                    on_step(done)
         finally:
             self.stop()
         return done
@@ -237,6 +324,7 @@ class Controller:
         if self.log is not None:
             self._log_row()
         t["log"] = (clock() - t9) * 1e-3
+        self.stats.count(self, self.qp.relaxed_rows)
         self.iteration += 1
         self.time += self.dt
 
@@ -244,6 +332,14 @@ class Controller:
         self.solver_failed = True
         self.solver_failures += 1
         self.last_error = error
+        if self.solver_failures == 1:
+            _log.warning(
+                "solver failed at t = %.3f s (iteration %d): %s; holding the command (q̇_d = 0); "
+                "the run's summary counts the failures",
+                self.time,
+                self.iteration,
+                error,
+            )
         self.qddot_d[:] = 0.0
         self.qdot_d[:] = 0.0
         for plugin in self.plugins:

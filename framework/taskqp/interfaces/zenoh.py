@@ -80,6 +80,9 @@ class ZenohInterface(RobotInterface):
 
     # -- lifecycle -----------------------------------------------------------------------------------
     def start(self, initial_q: np.ndarray) -> Sensors:
+        # Restartable: a new wake thread, and the robot's current state is new to this run.
+        self._closed.clear()
+        self._robot_left, self._last_seq, self._skipped = False, -1, 0
         explicit = "endpoint" in self.cfg.model_fields_set or self.cfg.zenoh_config is None
         self._session = open_session(
             "controller", self.cfg.zenoh_config, endpoint=self.cfg.endpoint if explicit else None
