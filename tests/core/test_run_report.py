@@ -17,7 +17,10 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
+import pytest
 
+from taskqp.config import load_controller_config
+from taskqp.errors import ConfigError
 from tests.conftest import taskqp_command
 
 # The solver may take one iteration: proxsuite stops short of its tolerance on most steps.
@@ -72,11 +75,8 @@ def test_the_failed_share_is_a_config_key(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     assert "solver failed on" in result.stdout and result.stderr.count("taskqp: warning:") == 1
     config.write_text(STARVED + "max_failed_share: 1.5\n")
-    result = run_cli("run", str(config))
-    assert (
-        result.returncode == 2
-        and "max_failed_share: Input should be less than or equal to 1" in result.stderr
-    )
+    with pytest.raises(ConfigError, match="max_failed_share: Input should be less than or equal to 1"):
+        load_controller_config(config)
 
 
 def test_a_good_run_exits_0_with_no_failures() -> None:
