@@ -2,8 +2,8 @@
 
 The control thread only copies numbers into a preallocated float64 block; every ``flush_every``
 rows the block is handed to a writer thread, which turns it into one Parquet row group and writes
-it (the first write alone costs ~0.4 s: pyarrow sets up its writer). The control thread takes a
-recycled block and goes on. The file is complete once closed: the controller closes it on every
+it; the control thread takes a recycled block and goes on (the writer's Python part, ~1 ms per
+block, is the only time it competes for the GIL). The file is complete once closed: the controller closes it on every
 exit it sees (end, exception, Ctrl+C, SIGTERM), and a log still open when the interpreter exits is
 closed then. A hard kill (SIGKILL, power loss) leaves no Parquet footer and the file cannot be read.
 """
@@ -51,6 +51,7 @@ class ParquetLog:
             metadata={k.encode(): v.encode() for k, v in (metadata or {}).items()},
         )
         self._writer: pq.ParquetWriter | None = pq.ParquetWriter(str(self.path), self._schema)
+        pa.array(np.zeros(1))  # pyarrow's first conversion sets itself up (~45 ms): here, not mid-run
         self._flush_every = flush_every
         self._buffer = np.zeros((flush_every, len(columns)))
         self._rows = 0
