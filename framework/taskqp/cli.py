@@ -85,10 +85,12 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 def _cmd_config(args: argparse.Namespace) -> int:
     import yaml
 
-    from taskqp.config import load_controller_config, resolved_config
+    from taskqp.config import resolved_config
+    from taskqp.controller import Controller
 
-    config, file = load_controller_config(args.config)
-    print(yaml.safe_dump(resolved_config(config, file), sort_keys=False), end="")
+    # Built as `taskqp run` builds it (robot module, frames, joints, every entry), but not started.
+    controller = Controller.from_yaml(args.config)
+    print(yaml.safe_dump(resolved_config(controller.config, controller.file), sort_keys=False), end="")
     return 0
 
 

@@ -73,14 +73,20 @@ def load_controller_config(path: str | Path) -> tuple[ControllerConfig, str]:
     if not isinstance(data, dict):
         raise ConfigError("expected a mapping at the top level", file=file)
     config = validate(ControllerConfig, data, file=file)
-    robot = config.robot
-    if robot.endswith((".yaml", ".yml")) and not Path(robot).is_absolute():
-        config = config.model_copy(update={"robot": str(Path(path).parent / robot)})
     for section in SECTIONS:  # every typed section, before anything heavy is loaded
         for i, entry in enumerate(getattr(config, section)):
             validate_entry(section, entry, file=file, loc=(section, i))
     validate_entry("interfaces", config.interface, file=file, loc=("interface",))
     return config, file
+
+
+def robot_reference(config: ControllerConfig, file: str | None) -> str:
+    """``robot:`` as :func:`taskqp.robot.model.load_robot` takes it: a registered name, or a module
+    path, a relative one taken from the controller file's folder (the config keeps it as written)."""
+    robot = config.robot
+    if file is not None and robot.endswith((".yaml", ".yml")) and not Path(robot).is_absolute():
+        return str(Path(file).parent / robot)
+    return robot
 
 
 def resolved_config(config: ControllerConfig, file: str | None = None) -> dict[str, Any]:

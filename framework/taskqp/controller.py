@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from taskqp.config import ControllerConfig, load_controller_config, validate_entry
+from taskqp.config import ControllerConfig, load_controller_config, robot_reference, validate_entry
 from taskqp.constraints.base import Constraint
 from taskqp.datastore import DataStore
 from taskqp.errors import ConfigError, SolverError, TaskqpError
@@ -127,7 +127,7 @@ class Controller:
         self.config = config
         self.file = file
         try:
-            self.robot = robot or load_robot(config.robot)
+            self.robot = robot or load_robot(robot_reference(config, file))
         except ConfigError as exc:
             raise exc if exc.file else exc.located(file=file, prefix=("robot",)) from None
         self.dt = config.timestep

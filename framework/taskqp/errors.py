@@ -2,7 +2,20 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from pathlib import Path
+
+
+def display_path(path: str | os.PathLike[str]) -> str:
+    """A file as every message writes it: relative to the working directory when inside it
+    (``etc/demo.yaml``), absolute otherwise; ``..`` resolved either way."""
+    try:
+        cwd = Path.cwd()
+    except OSError:  # the working directory was removed
+        return str(path)
+    absolute = Path(os.path.normpath(cwd / path))
+    return str(absolute.relative_to(cwd)) if absolute.is_relative_to(cwd) else str(absolute)
 
 
 def format_location(loc: Sequence[str | int]) -> str:
@@ -32,7 +45,8 @@ class ConfigError(TaskqpError):
         super().__init__(self._render())
 
     def _render(self) -> str:
-        parts = [p for p in (self.file, format_location(self.loc) if self.loc else None) if p]
+        file = display_path(self.file) if self.file else None
+        parts = [p for p in (file, format_location(self.loc) if self.loc else None) if p]
         return ": ".join([*parts, self.reason])
 
     def located(self, *, file: str | None = None, prefix: Sequence[str | int] = ()) -> ConfigError:

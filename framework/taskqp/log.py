@@ -3,9 +3,10 @@
 The control thread only copies numbers into a preallocated float64 block; every ``flush_every``
 rows the block is handed to a writer thread, which turns it into one Parquet row group and writes
 it; the control thread takes a recycled block and goes on (the writer's Python part, ~1 ms per
-block, is the only time it competes for the GIL). The file is complete once closed: the controller closes it on every
-exit it sees (end, exception, Ctrl+C, SIGTERM), and a log still open when the interpreter exits is
-closed then. A hard kill (SIGKILL, power loss) leaves no Parquet footer and the file cannot be read.
+block, is the only time it competes for the GIL). The file is complete once closed: the controller
+closes it on every exit it sees (end, exception, Ctrl+C, SIGTERM), and a log still open when the
+interpreter exits is closed then. A hard kill (SIGKILL, power loss) leaves no Parquet footer and
+the file cannot be read.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from taskqp.errors import ConfigError
+from taskqp.errors import ConfigError, display_path
 from taskqp.robot.module import RobotModule, load_robot_module
 
 # Which frame a name means when several frame types carry it: links first (what tasks and collision
@@ -62,12 +62,18 @@ class RobotModel:
         try:
             full = pin.buildModelFromUrdf(str(urdf))
         except (ValueError, RuntimeError) as exc:  # pinocchio's words for a URDF it cannot read
-            reason = f"pinocchio cannot load {urdf}: {exc}"
+            reason = f"pinocchio cannot load {display_path(urdf)}: {exc}"
             raise ConfigError(reason, file=self._where, loc=("urdf",)) from None
         self._full = full
         names = [full.names[i] for i in range(1, full.njoints)]
         controlled = names if module.joints == "all" else list(module.joints)
         for i, joint in enumerate(controlled):
+            if joint in controlled[:i]:
+                raise ConfigError(
+                    f"duplicate joint {joint!r} (also joints[{controlled.index(joint)}])",
+                    file=self._where,
+                    loc=("joints", i),
+                )
             if joint not in names and _has_frame(full, joint, pin.FrameType.FIXED_JOINT):
                 raise ConfigError(
                     f"joint {joint!r} is not a 1-DoF joint (the URDF makes it fixed); "

@@ -12,9 +12,9 @@ import sys
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field
 
-from taskqp.errors import ConfigError, RegistryError
+from taskqp.errors import ConfigError, RegistryError, display_path
 from taskqp.registry import registry
 from taskqp.yamlio import read_yaml, validate
 
@@ -58,7 +58,8 @@ class RobotModule(Strict):
 
     name: str
     urdf: str  # relative to the module file, absolute, or "example-robot-data:<path>"
-    joints: list[str] | Literal["all"] = "all"  # controlled joints; the others are locked at default_posture
+    # Controlled joints (no repeats, checked by RobotModel); the others are locked at default_posture.
+    joints: list[str] | Literal["all"] = "all"
     default_posture: dict[str, float] = {}  # rad; joints not named are at 0 (clamped into limits)
     default_acceleration_limit: Annotated[float, Field(gt=0)] = 50.0  # rad/s², URDFs carry none
     limits: dict[str, LimitOverride] = {}
@@ -69,13 +70,6 @@ class RobotModule(Strict):
     # Set by the loader, not by the YAML: the directory the module came from.
     source: Path | None = Field(default=None, exclude=True)
 
-    @model_validator(mode="after")
-    def _joint_names_unique(self) -> RobotModule:
-        if isinstance(self.joints, list) and len(set(self.joints)) != len(self.joints):
-            dup = sorted({j for j in self.joints if self.joints.count(j) > 1})
-            raise ValueError(f"duplicate joints: {dup}")
-        return self
-
     def resolve_path(self, value: str, key: str) -> Path:
         """Resolve a path written in this module; a missing file names the module and the key."""
         if value.startswith(ERD_PREFIX):
@@ -85,7 +79,7 @@ class RobotModule(Strict):
             if not path.is_absolute() and self.source is not None:
                 path = self.source.parent / path
         if not path.exists():
-            raise ConfigError(f"file not found: {path}", file=self.source_name, loc=(key,))
+            raise ConfigError(f"file not found: {display_path(path)}", file=self.source_name, loc=(key,))
         return path
 
     @property
