@@ -10,9 +10,10 @@ from pathlib import Path
 import pytest
 
 from taskqp.robot.model import RobotModel, load_robot
+from taskqp.sim.cli import etc_dir
 
 ROOT = Path(__file__).resolve().parents[1]
-ETC = ROOT / "etc"
+ETC = etc_dir()  # framework/taskqp/etc, package data (the root's etc/ links to it)
 ROBOTS = ("pepper", "panda", "talos")
 os.environ.setdefault("MUJOCO_GL", "egl")
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.resources
 import os
 import subprocess
 import sys
@@ -18,8 +19,9 @@ from taskqp.errors import ConfigError, InterfaceError, TaskqpError
 
 
 def etc_dir() -> Path:
-    """The repository's ``etc/`` (sim configs, Zenoh configs, scenarios)."""
-    return Path(taskqp.__file__).resolve().parents[2] / "etc"
+    """The configs shipped with taskqp (controllers, sim, scenarios, Zenoh): package data, so an
+    installed wheel has them too; in a checkout, ``etc/`` at the root links here."""
+    return Path(str(importlib.resources.files(taskqp) / "etc"))
 
 
 def default_sim_config(robot: str) -> Path:
