@@ -17,7 +17,7 @@ from taskqp.cli import main
 from taskqp.controller import Controller
 from taskqp.errors import ConfigError
 from taskqp.registry import registry
-from taskqp.robot.model import load_robot
+from taskqp.robot.model import RobotModel, load_robot
 from tests.core.test_registry import make_dist
 
 Z1 = """\
@@ -127,3 +127,29 @@ def test_robots_name_inspects_a_module(tmp_path: Path, capsys: pytest.CaptureFix
     stator = next(line for line in positions if line.split()[0] == "gripperStator")
     xyz = data.oMf[robot.frame_id("gripperStator")].translation
     assert [float(v) for v in stator.split()[1:]] == [round(v, 4) + 0.0 for v in xyz]
+
+
+def test_package_dirs_reach_example_robot_data_meshes(tmp_path: Path) -> None:
+    """docs/robot-modules.md: a copy of the Z1's URDF (package://example-robot-data/robots/...) finds
+    the meshes through `package_dirs: ["example-robot-data:../.."]`; without it the error is located."""
+    from taskqp.robot.module import example_robot_data_dir
+
+    urdf = (example_robot_data_dir() / "z1_description" / "urdf" / "z1.urdf").read_text()
+    assert "package://example-robot-data/robots/z1_description/meshes/" in urdf
+    (tmp_path / "my_arm.urdf").write_text(urdf)
+    with_dirs = write_module(
+        tmp_path, "name: arm\nurdf: my_arm.urdf\npackage_dirs: ['example-robot-data:../..']\n"
+    )
+    reference = load_robot(str(write_module(tmp_path / "erd", Z1)))
+    robot = load_robot(str(with_dirs))
+
+    def shapes(r: RobotModel) -> list[tuple[str, int]]:
+        return [
+            (type(o.geometry).__name__, getattr(o.geometry, "num_points", 0))
+            for o in r.geometry_model.geometryObjects
+        ]
+
+    assert shapes(robot) == shapes(reference) and any(n > 0 for _, n in shapes(robot))  # meshes read
+    bare = load_robot(str(write_module(tmp_path, "name: arm\nurdf: my_arm.urdf\n", "bare.yaml")))
+    with pytest.raises(ConfigError, match=r"bare\.yaml: package_dirs: collision geometry of my_arm\.urdf: "):
+        bare.geometry_model  # noqa: B018

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from taskqp.errors import display_path
 from taskqp.robot.model import RobotModel
 
 _KIND = {
@@ -44,7 +45,7 @@ def pair_distances(robot: RobotModel, q: np.ndarray) -> dict[tuple[str, str], fl
 def describe(robot: RobotModel) -> list[str]:
     """The lines of the inspection."""
     m, lim = robot.module, robot.limits
-    lines = [f"{m.name}: {robot.nv} controlled joints, URDF {m.urdf_path}"]
+    lines = [f"{m.name}: {robot.nv} controlled joints, URDF {display_path(m.urdf_path)}"]
     lines.append("joints (lower, upper rad; velocity rad/s; acceleration rad/s²; effort N·m; default rad):")
     for i, name in enumerate(robot.joint_names):
         lines.append(

@@ -121,6 +121,9 @@ class RobotModel:
 
     # -- names ---------------------------------------------------------------------------------
     def joint_index(self, name: str, *, file: str | None = None, loc: tuple[str | int, ...] = ()) -> int:
+        """Position of controlled joint ``name`` in :attr:`joint_names`, i.e. its index in q, q̇, q̈, τ
+        and every nv-sized vector or Jacobian column (0-based; not pinocchio's joint id, which counts
+        the universe and locked joints do not have)."""
         try:
             return self.joint_names.index(name)
         except ValueError:

@@ -8,6 +8,7 @@ or by the path of a module YAML.
 from __future__ import annotations
 
 import importlib.resources
+import os
 import sys
 from pathlib import Path
 from typing import Annotated, Literal
@@ -78,6 +79,7 @@ class RobotModule(Strict):
             path = Path(value)
             if not path.is_absolute() and self.source is not None:
                 path = self.source.parent / path
+        path = Path(os.path.normpath(path))  # pinocchio finds no mesh under a package dir with ".."
         if not path.exists():
             raise ConfigError(f"file not found: {display_path(path)}", file=self.source_name, loc=(key,))
         return path

@@ -49,7 +49,10 @@ class RobotState:
         return pin.getFrameJacobian(self.model, self.data, frame_id, reference)
 
     def frame_drift(self, frame_id: int, reference: pin.ReferenceFrame = LWA) -> np.ndarray:
-        """J̇q̇ of the frame (6): classical linear part in ``reference``, angular part."""
+        """J̇q̇ of the frame, the acceleration at q̈ = 0: shape (6,), linear part first (m/s²), then
+        angular (rad/s²). In ``LWA`` the linear part is the classical acceleration of the frame origin
+        and both parts are in world axes; in ``LOCAL`` it is pinocchio's spatial acceleration in the
+        frame's axes. Same order and reference as :meth:`frame_jacobian`'s rows."""
         if reference == LWA:
             return pin.getFrameClassicalAcceleration(self.model, self.data, frame_id, LWA).vector
         return pin.getFrameAcceleration(self.model, self.data, frame_id, reference).vector
