@@ -6,6 +6,7 @@ import argparse
 import json
 import logging
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -35,7 +36,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     stats = controller.stats
     print(
         f"ran {steps} steps ({steps * controller.dt:.3f} s) on {controller.robot.module.name}; "
-        f"task errors: {errors or 'none'}; {stats.summary()}"
+        f"task errors: {errors or 'none'}; {stats.summary(controller.qp.relaxed_total)}"
         + (f"; log: {controller.log_path}" if controller.log_path else "")
     )
     limit = controller.config.max_failed_share
@@ -142,7 +143,9 @@ def add_registered_commands(subparsers: Any) -> None:
 
 
 def _warnings_to_stderr() -> None:
-    """taskqp's warnings (e.g. the first solver failure) as ``taskqp: warning: ...`` lines on stderr."""
+    """taskqp's warnings (the first solver failure, the first relaxed rows) as one
+    ``taskqp: warning: ...`` line each on stderr."""
+    warnings.showwarning = lambda message, *_, **__: print(f"taskqp: warning: {message}", file=sys.stderr)
     logger = logging.getLogger("taskqp")
     if not logger.handlers:
         handler = logging.StreamHandler()

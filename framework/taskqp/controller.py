@@ -1,8 +1,8 @@
 """The control loop (the paper's Algorithm 1), one timed stage after another.
 
     read sensors → plugins.before → tasks/constraints at (q_d, q̇_d) → solve QP for q̈_d →
-    integrate q̇_d += q̈_d dt, q_d += q̇_d dt → τ_d = RNEA(q_d, q̇_d, q̈_d) → plugins.after →
-    write command → log
+    integrate q̇_d += q̈_d dt, q_d += q̇_d dt → τ_d = RNEA at the (q_d, q̇_d) the QP was built at →
+    plugins.after → write command → log
 
 Open loop (the paper's setting, and mc_rtc's for position-controlled robots) updates the model at
 the desired state; ``closed_loop`` resets q_d to the measured encoders before each solve. When the
@@ -80,11 +80,10 @@ class RunStats:
     held: int = 0  # steps whose command was held (the solver failed)
     longest_hold: int = 0  # most held steps in a row
     first_failure: str | None = None  # "t = … s: <reason>"
-    relaxed_rows: int = 0  # rows brought within the box's reach, summed over steps
-    relaxed_steps: int = 0
+    relaxed_steps: int = 0  # steps with rows relaxed (the rows are summed by TaskQP.relaxed_total)
     _hold_run: int = field(default=0, repr=False)
 
-    def count(self, ctrl: Controller, relaxed_rows: int) -> None:
+    def count(self, ctrl: Controller) -> None:
         self.steps += 1
         if ctrl.solver_failed:
             self.held += 1
@@ -94,15 +93,14 @@ class RunStats:
                 self.first_failure = f"t = {ctrl.time:.3f} s: {ctrl.last_error}"
         else:
             self._hold_run = 0
-        self.relaxed_rows += relaxed_rows
-        self.relaxed_steps += relaxed_rows > 0
+        self.relaxed_steps += ctrl.qp.relaxed_rows > 0
 
     @property
     def failed_share(self) -> float:
         return self.held / self.steps if self.steps else 0.0
 
-    def summary(self) -> str:
-        """One line: held steps (share, longest run, first reason) and relaxed rows."""
+    def summary(self, relaxed_rows: int) -> str:
+        """One line: held steps (share, longest run, first reason) and ``relaxed_rows`` (the run's)."""
         if self.held:
             failures = (
                 f"solver failed on {self.held} of {self.steps} steps ({100 * self.failed_share:.1f} %, "
@@ -110,7 +108,7 @@ class RunStats:
             )
         else:
             failures = f"solver failures: 0 of {self.steps} steps"
-        return f"{failures}; relaxed rows: {self.relaxed_rows} in {self.relaxed_steps} steps"
+        return f"{failures}; relaxed rows: {relaxed_rows} in {self.relaxed_steps} steps"
 
 
 class Controller:
@@ -308,7 +306,10 @@ class Controller:
         self.qdot_d += self.qddot_d * self.dt
         self.q_d += self.qdot_d * self.dt
         t6 = clock()
-        self.tau_d[:] = pin.rnea(self.robot.model, self._dynamics_data, self.q_d, self.qdot_d, self.qddot_d)
+        # τ_d realises q̈_d at the state the QP chose it at, (q, q̇) before integration: the state
+        # the torque rows were built at. A held step asks for no motion: gravity at the held q_d.
+        v = self.qdot_d if self.solver_failed else self.state.v
+        self.tau_d[:] = pin.rnea(self.robot.model, self._dynamics_data, self.state.q, v, self.qddot_d)
         t7 = clock()
         for plugin in self.plugins:
             plugin.after(self)
@@ -324,7 +325,7 @@ class Controller:
         if self.log is not None:
             self._log_row()
         t["log"] = (clock() - t9) * 1e-3
-        self.stats.count(self, self.qp.relaxed_rows)
+        self.stats.count(self)
         self.iteration += 1
         self.time += self.dt
 

@@ -115,7 +115,7 @@ def test_robots_name_inspects_a_module(tmp_path: Path, capsys: pytest.CaptureFix
     assert any(line.startswith("fixed joints (2): base_static_joint, gripperStator") for line in lines)
     # the printed pair distances are the geometry's at the default posture
     geom = robot.geometry_model
-    data, gdata = robot.model.createData(), pin.GeometryData(geom)
+    data, gdata = robot.model.createData(), robot.geometry_data()
     pin.computeDistances(robot.model, data, geom, gdata, robot.default_q)
     pair = robot.collision_pairs[0]
     d = gdata.distanceResults[pair.geometry_pair_index].min_distance

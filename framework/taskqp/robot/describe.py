@@ -32,7 +32,7 @@ def frames_by_kind(robot: RobotModel) -> dict[str, list[str]]:
 def pair_distances(robot: RobotModel, q: np.ndarray) -> dict[tuple[str, str], float]:
     """m, the smallest distance between the geometries of each self-collision link pair at ``q``."""
     geom = robot.geometry_model
-    data, gdata = robot.model.createData(), pin.GeometryData(geom)
+    data, gdata = robot.model.createData(), robot.geometry_data()
     pin.computeDistances(robot.model, data, geom, gdata, q)
     out: dict[tuple[str, str], float] = {}
     for pair in robot.collision_pairs:
