@@ -58,9 +58,9 @@ def test_start_stop_start_runs_the_same_steps(tmp_path: Path) -> None:
 
 
 def test_start_resets_the_failure_counters_and_the_solver() -> None:
-    """A run whose solver fails (one iteration allowed) leaves counters; the next start clears them
+    """A run whose solver fails (12 iterations, tolerance 1e-14) leaves counters; the next start clears them
     and the solver starts cold: a fresh controller on the same config fails on the same steps."""
-    failing = {**MOTION, "solver": {"max_iterations": 1, "eps_abs": 1e-12}}
+    failing = {**MOTION, "solver": {"max_iterations": 12, "eps_abs": 1e-14}}
     ctrl = Controller(ControllerConfig.model_validate(failing))
 
     def failures(c: Controller) -> list[bool]:

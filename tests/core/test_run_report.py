@@ -23,11 +23,11 @@ from taskqp.config import load_controller_config
 from taskqp.errors import ConfigError
 from tests.conftest import taskqp_command
 
-# The solver may take one iteration: proxsuite stops short of its tolerance on most steps.
+# The fewest iterations allowed and a tolerance out of reach: proxsuite stops short on most steps.
 STARVED = """\
 robot: pepper
 duration: 1.0
-solver: {max_iterations: 1, eps_abs: 1.0e-12}
+solver: {max_iterations: 12, eps_abs: 1.0e-14}
 tasks:
   - {type: posture, stiffness: 10.0}
 constraints:
