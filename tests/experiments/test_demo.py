@@ -62,11 +62,13 @@ def test_ctrl_c_stops_demo_and_robot(tmp_path: Path, raw_observer: dict[str, str
     while not list(tmp_path.glob("seed-0/*/*/log.parquet")) and time.monotonic() < deadline:
         time.sleep(0.05)  # the log opens once the controller has connected
     assert robot_processes(tmp_path), "the demo did not start its robot process"
-    time.sleep(1.0)
+    (log,) = tmp_path.glob("seed-0/*/*/log.parquet")
+    opened = log.stat().st_size
+    while log.stat().st_size == opened and time.monotonic() < deadline + 120:
+        time.sleep(0.05)  # a first row group (log.flush_every steps) reached the disk: it is stepping
     demo.send_signal(signal.SIGINT)
     _, err = demo.communicate(timeout=30)
     assert demo.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     assert not robot_processes(tmp_path), "the robot process outlived the demo"
-    (log,) = tmp_path.glob("seed-0/*/*/log.parquet")
     assert pq.read_table(log).num_rows > 0  # what was logged is kept, readable

@@ -18,7 +18,7 @@ from taskqp.zenoh_config import open_session
 from tests.sim.rawclient import JOINTS, RawClient, command_bytes
 
 SECURE = etc_dir() / "zenoh" / "secure"
-MAKE_CERTS = etc_dir().parent / "scripts" / "make_certs.sh"
+MAKE_CERTS = Path(__file__).resolve().parents[2] / "scripts" / "make_certs.sh"
 DEG = np.pi / 180
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.resources
 import os
 import subprocess
 import sys
@@ -18,8 +19,9 @@ from taskqp.errors import ConfigError, InterfaceError, TaskqpError
 
 
 def etc_dir() -> Path:
-    """The repository's ``etc/`` (sim configs, Zenoh configs, scenarios)."""
-    return Path(taskqp.__file__).resolve().parents[2] / "etc"
+    """The configs shipped with taskqp (controllers, sim, scenarios, Zenoh): package data, so an
+    installed wheel has them too; in a checkout, ``etc/`` at the root links here."""
+    return Path(str(importlib.resources.files(taskqp) / "etc"))
 
 
 def default_sim_config(robot: str) -> Path:
@@ -139,8 +141,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     recorder = _recorder(robot, args.record) if args.record else None
     session = open_session("robot", args.zenoh_config, port=args.port)
     try:
-        lower, upper = robot.sim_model.lower, robot.sim_model.upper
-        initial = np.clip([module.default_posture.get(n, 0.0) for n in robot.joint_names], lower, upper)
+        initial = robot.sim_model.default_q
         velocity = RobotModel(module).limits.velocity  # MuJoCo has no velocity limit: the URDF's
         process = RobotProcess(
             robot, args.name or module.name, session, options, recorder, initial_q=initial, velocity=velocity
