@@ -12,6 +12,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
@@ -23,6 +24,7 @@ MIN_DAMPER_SPAN = 0.1  # (d − d_s)/(d_i − d_s) floor when choosing automatic
 # the zone (or past d_s) must not make ξ, and so the demanded push-back, explode.
 
 
+@numba.njit(cache=True)  # compiled: called from the constraints' compiled kernels, scalars or arrays
 def automatic_damping(approach_speed: np.ndarray, span: np.ndarray, offset: float) -> np.ndarray:
     """mc_rtc's automatic ξ on entering the zone: satisfied on entry, plus ``offset``.
 

@@ -17,8 +17,10 @@ Torque limits are rows: −τ_max ≤ M q̈ + h ≤ τ_max.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
+import numba
 import numpy as np
 from pydantic import Field
 
@@ -27,6 +29,79 @@ from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 
 Fraction = Annotated[float, Field(gt=0, lt=1)]
+
+
+@numba.njit(cache=True)
+def _side(
+    d: float,
+    approach: float,
+    i: int,
+    side: int,
+    a: float,
+    dt: float,
+    v_max: float,
+    d_i: float,
+    d_s: float,
+    damping: float,
+    offset: float,
+    xi: np.ndarray,
+) -> tuple[float, float]:
+    """(hard, damped) approach accelerations (rad/s²) toward one limit at distance ``d`` (rad)."""
+    adt = a * dt
+    # Fastest approach speed after this step from which braking at a_max still stops in time.
+    hard = min(math.sqrt(adt * adt + 2.0 * a * d) - adt, v_max)
+    damped = hard
+    if d < d_i:  # inside the damper's zone
+        span = (d - d_s) / (d_i - d_s)
+        if damping > 0.0:
+            gain = damping
+        else:
+            if xi[side, i] == 0.0:  # entering: ξ is chosen once
+                xi[side, i] = automatic_damping(approach, span, offset)
+            gain = xi[side, i]
+        damped = min(damped, gain * span)
+    else:
+        xi[side, i] = 0.0
+    return min(max((hard - approach) / dt, -a), a), (damped - approach) / dt
+
+
+@numba.njit(cache=True)
+def _bounds(
+    q: np.ndarray,
+    v: np.ndarray,
+    limits: np.ndarray,
+    a_max: np.ndarray,
+    v_max: np.ndarray,
+    d_i: np.ndarray,
+    d_s: np.ndarray,
+    dt: float,
+    damping: float,
+    offset: float,
+    xi: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> None:
+    """Fill ``lower``/``upper`` (rad/s², bounds on q̈) and update the automatic ξ (``xi``, per side).
+
+    Compiled, one loop over the joints: the same arithmetic as numpy calls on 15-element arrays
+    costs ~1 µs per call and ~35 calls a step. Side 0 is toward the upper limit (``limits[0]`` =
+    upper), side 1 toward the lower one (``limits[1]`` = −lower), each as a distance d ≥ 0 and an
+    approach speed.
+    """
+    for i in range(q.shape[0]):
+        up = (max(limits[0, i] - q[i], 0.0), v[i])
+        down = (max(limits[1, i] + q[i], 0.0), -v[i])
+        hard_up, damped_up = _side(
+            up[0], up[1], i, 0, a_max[i], dt, v_max[i], d_i[i], d_s[i], damping, offset, xi
+        )
+        hard_down, damped_down = _side(
+            down[0], down[1], i, 1, a_max[i], dt, v_max[i], d_i[i], d_s[i], damping, offset, xi
+        )
+        lo = -hard_down
+        hi = max(hard_up, lo)  # from a non-viable start, brake as hard as allowed
+        # The damper gives way where it would leave [lo, hi].
+        lower[i] = min(max(-damped_down, lo), hi)
+        upper[i] = max(min(damped_up, hi), lower[i])
 
 
 class JointLimitsConfig(ConstraintConfig):
@@ -54,77 +129,35 @@ class JointLimits(Constraint):
         self.a_max = lim.acceleration if config.acceleration else np.full(robot.nv, 1e3 * lim.acceleration)
         self.v_max = lim.velocity if config.velocity else np.full(robot.nv, np.inf)
         self.max_rows = robot.nv if config.torque else 0
-        # Both sides at once: row 0 toward the upper limit, row 1 toward the lower one. Every step
-        # works in these preallocated buffers: this runs each control cycle.
         nv = robot.nv
-        self._sign = np.array([[1.0], [-1.0]])
-        self._limits = np.stack([lim.upper, -lim.lower])
-        self._a = np.broadcast_to(self.a_max, (2, nv))
-        self._adt = self.a_max * timestep
-        self._adt2 = self._adt**2
-        self._two_a = 2.0 * self.a_max
-        self._inv_zone = 1.0 / (self.d_i - self.d_s)
+        self._limits = np.stack([lim.upper, -lim.lower])  # rad: side 0 toward upper, 1 toward lower
         self._xi = np.zeros((2, nv))  # automatic ξ per side, 0 while outside the zone
-        self._d, self._approach, self._hard, self._damped = (np.zeros((2, nv)) for _ in range(4))
-        self._inside = np.zeros((2, nv), dtype=bool)
-        self._lo, self._hi = np.zeros(nv), np.zeros(nv)
         self.lower = np.zeros(nv)
         self.upper = np.zeros(nv)
+        self._rows = ConstraintRows(self.lower, self.upper)  # the same arrays every step
 
     def reset(self, state: RobotState) -> None:
         self._xi[:] = 0.0
 
-    def _damper(self, out: np.ndarray) -> None:
-        """Lower ``out`` (allowed approach speeds, rad/s) to the damper's inside the zone."""
-        d, inside = self._d, self._inside
-        span = (d - self.d_s) * self._inv_zone
-        if self.cfg.damping > 0:
-            xi = np.full_like(d, self.cfg.damping)
-        else:
-            xi = self._xi
-            entering = inside & (xi == 0.0)
-            xi[entering] = automatic_damping(
-                self._approach[entering], span[entering], self.cfg.damping_offset
-            )
-            xi[~inside] = 0.0
-        np.minimum(out, np.where(inside, xi * span, np.inf), out=out)
-
     def update(self, state: RobotState) -> ConstraintRows:
-        d, approach, hard, damped = self._d, self._approach, self._hard, self._damped
-        np.multiply(self._sign, state.q, out=d)
-        np.subtract(self._limits, d, out=d)
-        np.maximum(d, 0.0, out=d)  # rad to each limit
-        np.multiply(self._sign, state.v, out=approach)  # rad/s toward each limit
-        # Fastest viable approach speed after this step: braking at a_max still stops in time.
-        np.multiply(d, self._two_a, out=hard)
-        hard += self._adt2
-        np.sqrt(hard, out=hard)
-        hard -= self._adt
-        np.minimum(hard, self.v_max, out=hard)
-        damped[:] = hard
-        np.less(d, self.d_i, out=self._inside)
-        if self._inside.any():
-            self._damper(damped)
-        else:
-            self._xi[:] = 0.0
-        # Approach accelerations toward each limit (rad/s²): hard ones clipped to ±a_max.
-        hard -= approach
-        hard /= self.timestep
-        np.minimum(hard, self._a, out=hard)
-        np.maximum(hard, -self._a, out=hard)
-        damped -= approach
-        damped /= self.timestep
-        lo, hi = self._lo, self._hi
-        np.negative(hard[1], out=lo)
-        np.maximum(hard[0], lo, out=hi)  # from a non-viable start, brake as hard as allowed
-        # The damper gives way where it would leave [lo, hi].
-        np.negative(damped[1], out=self.lower)
-        np.maximum(self.lower, lo, out=self.lower)
-        np.minimum(self.lower, hi, out=self.lower)
-        np.minimum(damped[0], hi, out=self.upper)
-        np.maximum(self.upper, self.lower, out=self.upper)
+        cfg = self.cfg
+        _bounds(
+            state.q,
+            state.v,
+            self._limits,
+            self.a_max,
+            self.v_max,
+            self.d_i,
+            self.d_s,
+            self.timestep,
+            cfg.damping,
+            cfg.damping_offset,
+            self._xi,
+            self.lower,
+            self.upper,
+        )
         if not self.cfg.torque:
-            return ConstraintRows(self.lower, self.upper)
+            return self._rows
         h = state.nonlinear_effects()
         effort = self.robot.limits.effort
         return ConstraintRows(self.lower, self.upper, state.mass_matrix(), -effort - h, effort - h)
