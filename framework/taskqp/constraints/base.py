@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numba
 import numpy as np
@@ -25,7 +25,7 @@ MIN_DAMPER_SPAN = 0.1  # (d − d_s)/(d_i − d_s) floor when choosing automatic
 
 
 @numba.njit(cache=True)  # compiled: called from the constraints' compiled kernels, scalars or arrays
-def automatic_damping(approach_speed: np.ndarray, span: np.ndarray, offset: float) -> np.ndarray:
+def automatic_damping(approach_speed: np.ndarray | float, span: np.ndarray | float, offset: float) -> Any:
     """mc_rtc's automatic ξ on entering the zone: satisfied on entry, plus ``offset``.
 
     ``approach_speed`` is −ḋ (positive when closing in), ``span`` is (d − d_s)/(d_i − d_s).
