@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 
 from taskqp.constraints.base import INFINITY, Constraint, ConstraintRows
@@ -12,6 +13,69 @@ from taskqp.robot.state import RobotState
 from taskqp.solver.backends import SolverConfig, make_backend
 from taskqp.solver.problem import QPProblem, SolverResult
 from taskqp.tasks.base import Task
+
+
+@numba.njit(cache=True)
+def _relax(
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    used: np.ndarray,
+) -> int:
+    """Bring the bounds of the rows ``used`` within what the box [lower, upper] can reach; count them.
+
+    Compiled, and over the used rows only: the rows left empty have infinite bounds and stay so."""
+    relaxed = 0
+    for r in used:
+        reach_hi = 0.0
+        reach_lo = 0.0
+        for j in range(C.shape[1]):
+            at_upper, at_lower = C[r, j] * upper[j], C[r, j] * lower[j]
+            reach_hi += max(at_upper, at_lower)
+            reach_lo += min(at_upper, at_lower)
+        if row_lower[r] > reach_hi:
+            row_lower[r] = reach_hi
+            relaxed += 1
+        if row_upper[r] < reach_lo:
+            row_upper[r] = reach_lo
+            relaxed += 1
+    return relaxed
+
+
+@numba.njit(cache=True)
+def _active_rows(
+    C: np.ndarray,
+    x: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    start: int,
+    stop: int,
+    tol: float,
+) -> int:
+    """How many of the rows start..stop−1 are at one of their bounds at x (compiled: the log asks
+    every step, and numpy's per-call cost would be most of it)."""
+    n = 0
+    for r in range(start, stop):
+        cx = 0.0
+        for j in range(x.shape[0]):
+            cx += C[r, j] * x[j]
+        if cx - row_lower[r] <= tol or row_upper[r] - cx <= tol:
+            n += 1
+    return n
+
+
+@numba.njit(cache=True)
+def _active_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float) -> int:
+    """How many of the bounds lower ≤ x ≤ upper are active at x."""
+    n = 0
+    for j in range(x.shape[0]):
+        if x[j] - lower[j] <= tol:
+            n += 1
+        if upper[j] - x[j] <= tol:
+            n += 1
+    return n
 
 
 class TaskQP:
@@ -38,6 +102,10 @@ class TaskQP:
             self._row_slices.append(slice(start, start + c.max_rows))
             start += c.max_rows
         self.problem = QPProblem.allocate(nv, start)
+        self._used = [0] * len(self.constraints)  # rows each constraint filled at the last build
+        self._row_index = np.arange(start)
+        self._used_rows = np.zeros(start, dtype=np.int64)  # indices of the rows filled at this build
+        self._minus_inf, self._plus_inf = np.full(nv, -INFINITY), np.full(nv, INFINITY)
         self._reg = config.regularization * np.eye(nv)
         self.backend = make_backend(config, nv, start)
         self.constraint_rows: list[ConstraintRows] = []
@@ -53,50 +121,53 @@ class TaskQP:
         p.H += self._reg
         np.matmul(self._b, self._A, out=p.g)
         np.negative(p.g, out=p.g)
-        p.lower[:] = -INFINITY
-        p.upper[:] = INFINITY
         self.constraint_rows = []
-        for c, rows in zip(self.constraints, self._row_slices, strict=True):
+        bounded = False
+        used_rows = self._used_rows
+        count = 0
+        for j, (c, rows) in enumerate(zip(self.constraints, self._row_slices, strict=True)):
             r = c.update(state)
             self.constraint_rows.append(r)
+            # The first constraint with bounds sets the box, the others narrow it.
             if r.lower is not None:
-                np.maximum(p.lower, r.lower, out=p.lower)
+                if bounded:
+                    np.maximum(p.lower, r.lower, out=p.lower)
+                else:
+                    p.lower[:] = r.lower
             if r.upper is not None:
-                np.minimum(p.upper, r.upper, out=p.upper)
-            used = r.rows
-            block = p.C[rows]
+                if bounded:
+                    np.minimum(p.upper, r.upper, out=p.upper)
+                else:
+                    p.upper[:] = r.upper
+            if not bounded and (r.lower is not None or r.upper is not None):
+                if r.lower is None:
+                    p.lower[:] = -INFINITY
+                if r.upper is None:
+                    p.upper[:] = INFINITY
+                bounded = True
+            used, before = r.rows, self._used[j]
+            if used > c.max_rows:
+                raise SolverError(f"constraint {c.name!r} gave {used} rows, more than max_rows={c.max_rows}")
             if used:
-                if used > c.max_rows:
-                    raise SolverError(
-                        f"constraint {c.name!r} gave {used} rows, more than max_rows={c.max_rows}"
-                    )
-                block[:used] = r.matrix
-                p.row_lower[rows.start : rows.start + used] = r.row_lower
-                p.row_upper[rows.start : rows.start + used] = r.row_upper
-            if used < c.max_rows:
-                block[used:] = 0.0
-                p.row_lower[rows.start + used : rows.stop] = -INFINITY
-                p.row_upper[rows.start + used : rows.stop] = INFINITY
-        self._relax_rows(p)
+                end = rows.start + used
+                p.C[rows.start : end] = r.matrix
+                p.row_lower[rows.start : end] = r.row_lower
+                p.row_upper[rows.start : end] = r.row_upper
+                used_rows[count : count + used] = self._row_index[rows.start : end]
+                count += used
+            if used < before:  # only the rows this constraint filled last time and not now are emptied
+                p.C[rows.start + used : rows.start + before] = 0.0
+                p.row_lower[rows.start + used : rows.start + before] = -INFINITY
+                p.row_upper[rows.start + used : rows.start + before] = INFINITY
+            self._used[j] = used
+        if not bounded:
+            p.lower[:] = -INFINITY
+            p.upper[:] = INFINITY
+        # A row asking more than any q̈ in the box can give (a pair already inside its safety distance
+        # with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
+        # whole QP infeasible; it asks for the most the box allows instead, and is counted.
+        self.relaxed_rows = _relax(p.C, p.lower, p.upper, p.row_lower, p.row_upper, used_rows[:count])
         return p
-
-    def _relax_rows(self, p: QPProblem) -> None:
-        """Bring each row's bounds within what the box can reach.
-
-        A row asking more than any q̈ in the box can give (a pair already inside its safety distance
-        with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
-        whole QP infeasible; it asks for the most the box allows instead, and is counted."""
-        if not p.m:
-            self.relaxed_rows = 0
-            return
-        at_upper, at_lower = p.C * p.upper, p.C * p.lower
-        reach_hi = np.maximum(at_upper, at_lower).sum(axis=1)
-        reach_lo = np.minimum(at_upper, at_lower).sum(axis=1)
-        too_high, too_low = p.row_lower > reach_hi, p.row_upper < reach_lo
-        self.relaxed_rows = int(np.count_nonzero(too_high) + np.count_nonzero(too_low))
-        if self.relaxed_rows:
-            np.minimum(p.row_lower, reach_hi, out=p.row_lower)
-            np.maximum(p.row_upper, reach_lo, out=p.row_upper)
 
     def solve(self, state: RobotState) -> np.ndarray:
         """q̈ (rad/s²) at ``state``; raises :class:`SolverError` carrying a copy of the problem on failure."""
@@ -124,12 +195,10 @@ class TaskQP:
         counts = []
         for r, rows in zip(self.constraint_rows, self._row_slices, strict=True):
             n = 0
-            if r.lower is not None:
-                n += int(np.count_nonzero(x - r.lower <= tol))
-            if r.upper is not None:
-                n += int(np.count_nonzero(r.upper - x <= tol))
+            if r.lower is not None or r.upper is not None:
+                lower = r.lower if r.lower is not None else self._minus_inf
+                n += _active_bounds(x, lower, r.upper if r.upper is not None else self._plus_inf, tol)
             if r.rows:
-                cx = p.C[rows.start : rows.start + r.rows] @ x
-                n += int(np.count_nonzero((cx - r.row_lower <= tol) | (r.row_upper - cx <= tol)))
+                n += _active_rows(p.C, x, p.row_lower, p.row_upper, rows.start, rows.start + r.rows, tol)
             counts.append(n)
         return counts

@@ -1,0 +1,54 @@
+"""The QP assembly's compiled kernels against plain numpy references, on random problems."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from taskqp.solver.qp import _active_bounds, _active_rows, _relax
+
+
+def test_relax_matches_numpy_on_the_used_rows_and_leaves_the_others() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        n, m = rng.integers(1, 12), rng.integers(1, 10)
+        C = rng.normal(size=(m, n))
+        lower = -rng.uniform(0.1, 5.0, n)
+        upper = rng.uniform(0.1, 5.0, n)
+        row_lower = rng.normal(0.0, 20.0, m)
+        row_upper = row_lower + rng.uniform(-30.0, 30.0, m)
+        used = np.sort(rng.choice(m, rng.integers(0, m + 1), replace=False)).astype(np.int64)
+        at_u, at_l = C * upper, C * lower
+        hi, lo = np.maximum(at_u, at_l).sum(axis=1), np.minimum(at_u, at_l).sum(axis=1)
+        want_lower, want_upper = row_lower.copy(), row_upper.copy()
+        want_lower[used] = np.minimum(row_lower[used], hi[used])
+        want_upper[used] = np.maximum(row_upper[used], lo[used])
+        count = int(
+            np.count_nonzero(row_lower[used] > hi[used]) + np.count_nonzero(row_upper[used] < lo[used])
+        )
+        got_lower, got_upper = row_lower.copy(), row_upper.copy()
+        assert _relax(C, lower, upper, got_lower, got_upper, used) == count
+        np.testing.assert_allclose(got_lower, want_lower, rtol=1e-12)
+        np.testing.assert_allclose(got_upper, want_upper, rtol=1e-12)
+
+
+def test_active_counts_match_numpy() -> None:
+    rng = np.random.default_rng(1)
+    tol = 1e-6
+    for _ in range(200):
+        n, m = rng.integers(1, 12), rng.integers(1, 10)
+        x = rng.normal(size=n)
+        C = rng.normal(size=(m, n))
+        cx = C @ x
+        # Some rows and bounds exactly at x, some within tol, the rest slack.
+        pick = rng.integers(0, 3, m)
+        row_lower = np.where(pick == 0, cx, cx - 1.0)
+        row_upper = np.where(pick == 1, cx + 0.5 * tol, cx + 1.0)
+        lower = np.where(rng.random(n) < 0.3, x, x - 1.0)
+        upper = np.where(rng.random(n) < 0.3, x, x + 1.0)
+        start, stop = sorted(rng.integers(0, m + 1, 2))
+        want_rows = np.count_nonzero(
+            (cx[start:stop] - row_lower[start:stop] <= tol) | (row_upper[start:stop] - cx[start:stop] <= tol)
+        )
+        assert _active_rows(C, x, row_lower, row_upper, start, stop, tol) == want_rows
+        want_bounds = np.count_nonzero(x - lower <= tol) + np.count_nonzero(upper - x <= tol)
+        assert _active_bounds(x, lower, upper, tol) == want_bounds
