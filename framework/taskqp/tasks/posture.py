@@ -2,12 +2,37 @@
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 from pydantic import Field
 
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 from taskqp.tasks.base import Task, TaskConfig
+
+
+@numba.njit(cache=True)
+def _rows(
+    error: np.ndarray,
+    v: np.ndarray,
+    selected: np.ndarray,
+    ref_velocity: np.ndarray,
+    ref_acceleration: np.ndarray,
+    stiffness: float,
+    damping: float,
+    scale: np.ndarray,
+    error_velocity: np.ndarray,
+    desired: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """Task.update's law for J = I (selected columns), J̇q̇ = 0, one joint at a time (compiled: the same
+    with numpy is ~10 small-array calls): ė = J q̇ − v_ref, a* = −K e − D ė + a_ref, b = scale a*."""
+    for i in range(error.shape[0]):
+        error_velocity[i] = selected[i] * v[i] - ref_velocity[i]
+        desired[i] = -stiffness * error[i] - damping * error_velocity[i] + ref_acceleration[i]
+        b[i] = scale[i] * desired[i]
 
 
 class PostureConfig(TaskConfig):
@@ -28,7 +53,11 @@ class PostureTask(Task):
             i = robot.joint_index(name, loc=("target", name))
             self.target[i] = value
             self._given[i] = True
-        self.jacobian[:] = np.eye(robot.nv)
+        # J = I on the selected joints and J̇q̇ = 0, for good: A = diag(√w · dim_weight) on them is
+        # constant too, written again only when the weight changes (see update).
+        self._selected = np.ones(robot.nv) if self.selection is None else self.selection.astype(float)
+        self.jacobian[:] = np.diag(self._selected)
+        self._rows_of: tuple[int, float] | None = None  # (id of the A written, weight), for update
 
     def hold(self, state: RobotState) -> None:
         self.target[:] = state.q
@@ -46,4 +75,25 @@ class PostureTask(Task):
 
     def compute(self, state: RobotState) -> None:
         np.subtract(state.q, self.target, out=self.error)
-        # J = I and J̇q̇ = 0 never change; only the selection may have zeroed columns of J.
+        # J and J̇q̇ = 0 never change (set in __init__).
+
+    def update(self, state: RobotState) -> None:
+        """:meth:`Task.update` for a constant J: one compiled loop, and A rewritten only when needed."""
+        self.compute(state)
+        if self._rows_of != (id(self.A), self.weight):  # a new weight, or the solver gave new buffers
+            self._scale = math.sqrt(self.weight) * self.dim_weight
+            np.multiply(self.jacobian, self._scale[:, None], out=self.A)
+            self._rows_of = (id(self.A), self.weight)
+        _rows(
+            self.error,
+            state.v,
+            self._selected,
+            self.ref_velocity,
+            self.ref_acceleration,
+            self.stiffness,
+            self.damping,
+            self._scale,
+            self.error_velocity,
+            self.desired_acceleration,
+            self.b,
+        )
