@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from taskqp.solver.qp import _active_bounds, _active_rows, _relax
+from taskqp.solver.qp import _active_bounds, _active_rows, _clip, _first_empty, _relax
 
 
 def test_relax_matches_numpy_on_the_used_rows_and_leaves_the_others() -> None:
@@ -52,3 +52,17 @@ def test_active_counts_match_numpy() -> None:
         assert _active_rows(C, x, row_lower, row_upper, start, stop, tol) == want_rows
         want_bounds = np.count_nonzero(x - lower <= tol) + np.count_nonzero(upper - x <= tol)
         assert _active_bounds(x, lower, upper, tol) == want_bounds
+
+
+def test_clip_and_first_empty_match_numpy() -> None:
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        n = rng.integers(1, 12)
+        lower, upper = rng.normal(size=n), rng.normal(size=n)
+        empty = np.flatnonzero(lower > upper)
+        assert _first_empty(lower, upper) == (empty[0] if empty.size else -1)
+        upper = np.maximum(lower, upper)
+        x = rng.normal(0.0, 2.0, n)
+        want = np.clip(x, lower, upper)
+        _clip(x, lower, upper)
+        np.testing.assert_array_equal(x, want)

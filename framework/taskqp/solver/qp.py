@@ -78,6 +78,22 @@ def _active_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: flo
     return n
 
 
+@numba.njit(cache=True)
+def _first_empty(lower: np.ndarray, upper: np.ndarray) -> int:
+    """Index of the first variable with lower > upper, −1 if none."""
+    for j in range(lower.shape[0]):
+        if lower[j] > upper[j]:
+            return j
+    return -1
+
+
+@numba.njit(cache=True)
+def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+    """x := clip(x, lower, upper) in place (compiled: np.clip's dispatch costs more than the work)."""
+    for j in range(x.shape[0]):
+        x[j] = min(max(x[j], lower[j]), upper[j])
+
+
 class TaskQP:
     """min Σ ‖A_i q̈ − b_i‖² + λ‖q̈‖² under every constraint's bounds and rows."""
 
@@ -175,8 +191,8 @@ class TaskQP:
 
     def solve_built(self, problem: QPProblem) -> np.ndarray:
         """Solve what :meth:`build` filled in."""
-        if np.any(problem.lower > problem.upper):
-            bad = int(np.argmax(problem.lower - problem.upper))
+        bad = _first_empty(problem.lower, problem.upper)
+        if bad >= 0:
             raise SolverError(
                 f"empty bounds on joint {bad}: {problem.lower[bad]:.6g} > {problem.upper[bad]:.6g}",
                 problem.copy(),
@@ -186,7 +202,7 @@ class TaskQP:
         if not result.ok:
             raise SolverError(f"QP backend {self.config.backend!r} failed: {result.status}", problem.copy())
         # Box bounds are hard: remove the solver's tolerance-level excursions past them.
-        np.clip(result.x, problem.lower, problem.upper, out=result.x)
+        _clip(result.x, problem.lower, problem.upper)
         return result.x
 
     def active_rows(self, x: np.ndarray, tol: float = 1e-6) -> list[int]:
