@@ -95,7 +95,12 @@ def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
 
 
 class TaskQP:
-    """min Σ ‖A_i q̈ − b_i‖² + λ‖q̈‖² under every constraint's bounds and rows."""
+    """min Σ ‖A_i q̈ − b_i‖² + λ‖q̈‖² under every constraint's bounds and rows.
+
+    A task with ``constant_rows = True`` (the posture task) promises that its A changes only when
+    its ``rows_version`` does: its block of H = Σ A_iᵀA_i is kept, with λI, and recomputed only then.
+    Its rows come first in the stacked A, so the per-step product runs over the other rows only.
+    """
 
     def __init__(
         self, tasks: Sequence[Task], constraints: Sequence[Constraint], nv: int, config: SolverConfig
@@ -107,11 +112,17 @@ class TaskQP:
         rows = sum(t.dim for t in self.tasks)
         self._A = np.zeros((rows, nv))
         self._b = np.zeros(rows)
+        self._constant = [t for t in self.tasks if getattr(t, "constant_rows", False)]
         start = 0
-        for task in self.tasks:  # tasks write their rows straight into the stacked arrays (views)
-            task.A = self._A[start : start + task.dim]
+        for task in self._constant + [t for t in self.tasks if t not in self._constant]:
+            task.A = self._A[start : start + task.dim]  # tasks write their rows straight into the stack
             task.b = self._b[start : start + task.dim]
             start += task.dim
+        first_varying = sum(t.dim for t in self._constant)
+        self._A_varying = self._A[first_varying:]
+        self._A_constant = self._A[:first_varying]
+        self._H_constant = np.zeros((nv, nv))  # λI + Σ AᵀA of the constant tasks
+        self._constant_versions: tuple[int, ...] | None = None
         self._row_slices = []
         start = 0
         for c in self.constraints:
@@ -122,7 +133,6 @@ class TaskQP:
         self._row_index = np.arange(start)
         self._used_rows = np.zeros(start, dtype=np.int64)  # indices of the rows filled at this build
         self._minus_inf, self._plus_inf = np.full(nv, -INFINITY), np.full(nv, INFINITY)
-        self._reg = config.regularization * np.eye(nv)
         self.backend = make_backend(config, nv, start)
         self.constraint_rows: list[ConstraintRows] = []
         self.last: SolverResult | None = None
@@ -133,8 +143,13 @@ class TaskQP:
         for task in self.tasks:
             task.update(state)
         p = self.problem
-        np.matmul(self._A.T, self._A, out=p.H)
-        p.H += self._reg
+        versions = tuple(t.rows_version for t in self._constant)  # type: ignore[attr-defined]
+        if versions != self._constant_versions:
+            np.matmul(self._A_constant.T, self._A_constant, out=self._H_constant)
+            self._H_constant.flat[:: self.nv + 1] += self.config.regularization
+            self._constant_versions = versions
+        np.matmul(self._A_varying.T, self._A_varying, out=p.H)
+        p.H += self._H_constant
         np.matmul(self._b, self._A, out=p.g)
         np.negative(p.g, out=p.g)
         self.constraint_rows = []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import numba
 import numpy as np
@@ -43,6 +44,7 @@ class PostureTask(Task):
     """All controlled joints (dim = nv); partial targets leave the other joints at their start value."""
 
     Config = PostureConfig
+    constant_rows: ClassVar[bool] = True  # A changes only with rows_version (see TaskQP)
 
     def __init__(self, config: PostureConfig, robot: RobotModel) -> None:
         self.dim = robot.nv
@@ -58,6 +60,7 @@ class PostureTask(Task):
         self._selected = np.ones(robot.nv) if self.selection is None else self.selection.astype(float)
         self.jacobian[:] = np.diag(self._selected)
         self._rows_of: tuple[int, float] | None = None  # (id of the A written, weight), for update
+        self.rows_version = 0  # counts the writes of A, for TaskQP's kept block of H
 
     def hold(self, state: RobotState) -> None:
         self.target[:] = state.q
@@ -84,6 +87,7 @@ class PostureTask(Task):
             self._scale = math.sqrt(self.weight) * self.dim_weight
             np.multiply(self.jacobian, self._scale[:, None], out=self.A)
             self._rows_of = (id(self.A), self.weight)
+            self.rows_version += 1
         _rows(
             self.error,
             state.v,
