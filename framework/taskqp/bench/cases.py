@@ -28,7 +28,8 @@ from taskqp.solver.problem import QPProblem
 PEPPER_ARM = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll")
 
 # Plugins the pepper_full case adds once they are registered (the issue's "with the contact observer
-# and compliance"): type → config. Until then the case runs without them and bench.json says so.
+# and compliance"): type → config. Until then the case runs without them and bench.json says so. The
+# observer is the raw-threshold one unless `taskqp bench --observer-models DIR` gives trained models.
 PEPPER_FULL_PLUGINS: dict[str, dict[str, Any]] = {
     "contact_observer": {"type": "contact_observer", "kind": "raw", "joints": list(PEPPER_ARM)},
     "compliance": {"type": "compliance"},
@@ -166,8 +167,12 @@ def _moving_links(robot: RobotModel) -> set[str]:
     return {f.name for f in model.frames if f.parentJoint > 0}
 
 
-def controller_config(case: Case, log_path: str | None) -> tuple[ControllerConfig, list[str]]:
-    """The case's controller config, and the optional plugins it wanted but are not registered."""
+def controller_config(
+    case: Case, log_path: str | None, observer_models: str | None = None
+) -> tuple[ControllerConfig, list[str]]:
+    """The case's controller config, and the optional plugins it wanted but are not registered.
+
+    ``observer_models``: a model directory (``taskqp observer train``) for the contact observer."""
     tasks: list[dict[str, Any]] = [
         {"type": "posture", "stiffness": 10.0, "weight": 1e-3 if case.task == "transform" else 1.0}
     ]
@@ -183,7 +188,11 @@ def controller_config(case: Case, log_path: str | None) -> tuple[ControllerConfi
     if case.pairs:
         constraints.append({"type": "self_collision"})
     available = registry("plugins")
-    plugins = [PEPPER_FULL_PLUGINS[p] for p in case.plugins if p in available]
+    plugins = [dict(PEPPER_FULL_PLUGINS[p]) for p in case.plugins if p in available]
+    for plugin in plugins:
+        if plugin["type"] == "contact_observer" and observer_models is not None:
+            plugin.update(kind="xgboost", models=observer_models)
+            del plugin["joints"]  # the model card's
     missing = [p for p in case.plugins if p not in available]
     config = ControllerConfig.model_validate(
         {
@@ -230,12 +239,14 @@ def hand_target(case: Case, start: pin.SE3, t: float) -> pin.SE3:
     return target
 
 
-def run_case(case: Case, steps: int, out: Path, robot: RobotModel | None = None) -> CaseRun:
+def run_case(
+    case: Case, steps: int, out: Path, robot: RobotModel | None = None, observer_models: str | None = None
+) -> CaseRun:
     """``steps`` timed controller steps along the case's motion, each recorded (untimed) and replayed
     at once by the floor."""
     robot = robot or RobotModel(case_module(case))
     log = out / "logs" / f"{case.name}.parquet"
-    config, missing = controller_config(case, str(log))
+    config, missing = controller_config(case, str(log), observer_models)
     ctrl = Controller(config, robot=robot)
     ctrl.start()
     hand = ctrl.tasks["hand"]

@@ -37,6 +37,11 @@ def add_command(subparsers: Any) -> None:
     bench.add_argument("--cases", help="comma-separated case names or glob patterns (default: all)")
     bench.add_argument("--no-peers", action="store_true", help="skip TSID and pink")
     bench.add_argument("--no-link", action="store_true", help="skip the Zenoh robot link")
+    bench.add_argument(
+        "--observer-models",
+        metavar="DIR",
+        help="trained observer models for pepper_full (default: raw observer)",
+    )
     bench.add_argument("--docs", help="also write this markdown file (docs/performance.md) and its plots")
     bench.set_defaults(func=_run)
 
@@ -52,6 +57,7 @@ def _run(args: argparse.Namespace) -> int:
         patterns=args.cases.split(",") if args.cases else None,
         peers=not args.no_peers,
         link=not args.no_link,
+        observer_models=args.observer_models,
     )
     if args.docs:
         from taskqp.bench.report import write_docs
@@ -80,6 +86,7 @@ def run_bench(
     patterns: list[str] | None = None,
     peers: bool = True,
     link: bool = True,
+    observer_models: str | None = None,
 ) -> dict[str, Any]:
     """Measure every selected case, its floor, backends and peers; write ``out/bench.json``."""
     from taskqp.bench.backends import measure_backends
@@ -94,7 +101,7 @@ def run_bench(
     out.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {
         "machine": machine(),
-        "settings": {"steps": steps, "quick": quick},
+        "settings": {"steps": steps, "quick": quick, "observer_models": observer_models},
         "cases": {},
         "backends": {},
         "peers": {"tsid": {}, "pink": {}},
@@ -110,7 +117,7 @@ def run_bench(
             report["peers"]["tsid"] = {c.name: {"error": f"no TSID venv: {exc}"} for c in cases if c.peers}
     started = time.perf_counter()
     for case in cases:
-        run = run_case(case, steps, out)
+        run = run_case(case, steps, out, observer_models=observer_models)
         floor = run.floor
         step = _stats(run.step_us)
         entry = {

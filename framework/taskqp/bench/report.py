@@ -201,10 +201,12 @@ def markdown(report: dict[str, Any]) -> str:
     v = m["versions"]
     quick = " (`--quick`)" if report["settings"]["quick"] else ""
     missing = report["cases"].get("pepper_full", {}).get("missing_plugins")
+    models = report["settings"].get("observer_models")
+    observer = f"trained models from {models}" if models else "the raw-threshold kind"
     full = (
         f" (without {', '.join(missing)}: not registered in this install)."
         if missing
-        else ", the contact observer and compliance."
+        else f", the contact observer ({observer}) and compliance."
     )
     lines = [
         "# Performance",
