@@ -44,10 +44,10 @@ def measure_backends(run: CaseRun) -> dict[str, dict[str, Any]]:
                 warnings.simplefilter("ignore")
                 result = backend.solve(problem)
             times[k] = (time.perf_counter_ns() - t0) * 1e-3
-            if result.ok:
+            if result.ok and run.recording.solved[k]:
                 x = np.clip(result.x, problem.lower, problem.upper)
                 gap = max(gap, float(np.max(np.abs(x - reference[k]))))
-            else:
+            if not result.ok:
                 failed += 1
         out[label] = {
             "median_us": float(np.median(times)),

@@ -215,6 +215,7 @@ class Recording:
     v: list[np.ndarray] = field(default_factory=list)  # rad/s
     problems: list[QPProblem] = field(default_factory=list)
     qddot: list[np.ndarray] = field(default_factory=list)  # rad/s², the controller's solution
+    solved: list[bool] = field(default_factory=list)  # False: the QP failed and the controller held
     q_next: list[np.ndarray] = field(default_factory=list)  # rad, after integration (RNEA's input)
     v_next: list[np.ndarray] = field(default_factory=list)
 
@@ -272,9 +273,18 @@ def run_case(
             rec.v.append(ctrl.state.v.copy())
             rec.problems.append(ctrl.qp.problem.copy())
             rec.qddot.append(ctrl.qddot_d.copy())
+            rec.solved.append(not ctrl.solver_failed)
             rec.q_next.append(ctrl.q_d.copy())
             rec.v_next.append(ctrl.qdot_d.copy())
-            floor.step(rec.q[-1], rec.v[-1], rec.problems[-1], rec.qddot[-1], rec.q_next[-1], rec.v_next[-1])
+            floor.step(
+                rec.q[-1],
+                rec.v[-1],
+                rec.problems[-1],
+                rec.qddot[-1],
+                rec.q_next[-1],
+                rec.v_next[-1],
+                rec.solved[-1],
+            )
             pin.framesForwardKinematics(robot.model, fk, ctrl.q_d)
             errors[k] = np.linalg.norm(fk.oMf[fid].translation - target.translation)
     finally:

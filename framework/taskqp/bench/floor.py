@@ -87,7 +87,7 @@ SOLVERS: dict[str, Callable[[SolverConfig], Solve]] = {"proxsuite": _proxsuite_s
 class Floor:
     step_us: np.ndarray
     stages_us: dict[str, np.ndarray]  # kinematics, distances, solve, dynamics
-    solution_gap: float  # rad/s², largest |q̈_replay − q̈_controller| over the run
+    solution_gap: float  # rad/s², largest |q̈_replay − q̈_controller| over the steps the controller solved
 
 
 class FloorReplay:
@@ -114,6 +114,7 @@ class FloorReplay:
         qddot: np.ndarray,
         q_next: np.ndarray,
         v_next: np.ndarray,
+        solved: bool = True,
     ) -> None:
         """Replay one step: the state (q, v) the QP was built at, its QP and solution, the next state."""
         model, data, lwa = self.model, self.data, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -135,7 +136,8 @@ class FloorReplay:
         t4 = clock()
         for name, a, b in zip(self.STAGES, (t0, t1, t2, t3), (t1, t2, t3, t4), strict=True):
             self.stages[name].append((b - a) * 1e-3)
-        self.gap = max(self.gap, float(np.max(np.abs(np.clip(x, problem.lower, problem.upper) - qddot))))
+        if solved:  # where the controller held, its q̈ (zero) is not the solver's answer
+            self.gap = max(self.gap, float(np.max(np.abs(np.clip(x, problem.lower, problem.upper) - qddot))))
 
     def result(self) -> Floor:
         stages = {s: np.array(t) for s, t in self.stages.items()}

@@ -48,13 +48,14 @@ def _fmt(x: Any, digits: int = 0) -> str:
 
 def _case_table(report: dict[str, Any]) -> list[str]:
     lines = [
-        "| case | DoF | pairs | step median | p99 | max | floor median | step / floor |",
-        "|---|---|---|---|---|---|---|---|",
+        "| case | DoF | pairs | step median | p99 | max | floor median | step / floor | failed steps |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, c in report["cases"].items():
         lines.append(
             f"| `{name}` | {c['dof']} | {c['pairs']} | {_fmt(c['median_us'])} | {_fmt(c['p99_us'])} | "
-            f"{_fmt(c['max_us'])} | {_fmt(c['floor_median_us'], 1)} | {_fmt(c['ratio'], 2)} |"
+            f"{_fmt(c['max_us'])} | {_fmt(c['floor_median_us'], 1)} | {_fmt(c['ratio'], 2)} | "
+            f"{c['solver_failures']} |"
         )
     return lines
 
@@ -239,7 +240,7 @@ def markdown(report: dict[str, Any]) -> str:
         "at the recorded (q, q̇) (forward kinematics, joint Jacobians, frame placements, the hand's Jacobian",
         "and drift), coal distances of the case's pairs, the solver library on that step's own QP",
         "with the same warm start (its solutions match the controller's: `solution_gap` in bench.json), and",
-        "RNEA. µs, one run:",
+        "RNEA. µs, one run; failed steps are QPs the controller could not solve (it held the command):",
         "",
         *_case_table(report),
         "",
