@@ -18,7 +18,6 @@ from taskqp.tasks.base import Task, TaskConfig
 def _rows(
     error: np.ndarray,
     v: np.ndarray,
-    selected: np.ndarray,
     ref_velocity: np.ndarray,
     ref_acceleration: np.ndarray,
     stiffness: float,
@@ -28,10 +27,10 @@ def _rows(
     desired: np.ndarray,
     b: np.ndarray,
 ) -> None:
-    """Task.update's law for J = I (selected columns), J̇q̇ = 0, one joint at a time (compiled: the same
-    with numpy is ~10 small-array calls): ė = J q̇ − v_ref, a* = −K e − D ė + a_ref, b = scale a*."""
+    """Task.update's law for J = I, J̇q̇ = 0, one joint at a time (compiled: the same with numpy is ~10
+    small-array calls): ė = q̇ − v_ref (all joints, as Task.update), a* = −K e − D ė + a_ref, b = scale a*."""
     for i in range(error.shape[0]):
-        error_velocity[i] = selected[i] * v[i] - ref_velocity[i]
+        error_velocity[i] = v[i] - ref_velocity[i]
         desired[i] = -stiffness * error[i] - damping * error_velocity[i] + ref_acceleration[i]
         b[i] = scale[i] * desired[i]
 
@@ -55,10 +54,10 @@ class PostureTask(Task):
             i = robot.joint_index(name, loc=("target", name))
             self.target[i] = value
             self._given[i] = True
-        # J = I on the selected joints and J̇q̇ = 0, for good: A = diag(√w · dim_weight) on them is
-        # constant too, written again only when the weight changes (see update).
+        self._identity = np.eye(robot.nv)
+        # A = diag(√w · dim_weight) on the selected joints is constant: written again only when the
+        # weight changes (see update).
         self._selected = np.ones(robot.nv) if self.selection is None else self.selection.astype(float)
-        self.jacobian[:] = np.diag(self._selected)
         self._rows_of: tuple[int, float] | None = None  # (id of the A written, weight), for update
         self.rows_version = 0  # counts the writes of A, for TaskQP's kept block of H
 
@@ -78,20 +77,21 @@ class PostureTask(Task):
 
     def compute(self, state: RobotState) -> None:
         np.subtract(state.q, self.target, out=self.error)
-        # J and J̇q̇ = 0 never change (set in __init__).
+        self.jacobian[:] = self._identity  # J = I (the last update may have masked it); J̇q̇ = 0
 
     def update(self, state: RobotState) -> None:
-        """:meth:`Task.update` for a constant J: one compiled loop, and A rewritten only when needed."""
+        """:meth:`Task.update` for J = I: one compiled loop, and A rewritten only when needed."""
         self.compute(state)
+        if self._unselected is not None:  # as Task.update leaves J: rows on the selected joints only
+            self.jacobian[:, self._unselected] = 0.0
         if self._rows_of != (id(self.A), self.weight):  # a new weight, or the solver gave new buffers
             self._scale = math.sqrt(self.weight) * self.dim_weight
-            np.multiply(self.jacobian, self._scale[:, None], out=self.A)
+            self.A[:] = np.diag(self._scale * self._selected)
             self._rows_of = (id(self.A), self.weight)
             self.rows_version += 1
         _rows(
             self.error,
             state.v,
-            self._selected,
             self.ref_velocity,
             self.ref_acceleration,
             self.stiffness,
