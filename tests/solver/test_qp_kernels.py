@@ -26,7 +26,11 @@ def test_relax_matches_numpy_on_the_used_rows_and_leaves_the_others() -> None:
             np.count_nonzero(row_lower[used] > hi[used]) + np.count_nonzero(row_upper[used] < lo[used])
         )
         got_lower, got_upper = row_lower.copy(), row_upper.copy()
-        assert _relax(C, lower, upper, got_lower, got_upper, used) == count
+        marked = np.ones(m, dtype=bool)  # stale marks from an earlier build are cleared
+        assert _relax(C, lower, upper, got_lower, got_upper, used, marked) == count
+        want_marked = np.zeros(m, dtype=bool)
+        want_marked[used] = (row_lower[used] > hi[used]) | (row_upper[used] < lo[used])
+        np.testing.assert_array_equal(marked, want_marked)
         np.testing.assert_allclose(got_lower, want_lower, rtol=1e-12)
         np.testing.assert_allclose(got_upper, want_upper, rtol=1e-12)
 

@@ -25,25 +25,28 @@ import numpy as np
 import pinocchio as pin
 
 from taskqp.robot.model import RobotModel
-from taskqp.solver.backends import SolverConfig, proxsuite_data
+from taskqp.solver.backends import SolverConfig, proxsuite_data, proxsuite_settings
 from taskqp.solver.problem import QPProblem
 
 Solve = Callable[[QPProblem], np.ndarray]
 
 
 def _proxsuite_solver(cfg: SolverConfig) -> Solve:
-    """One dense proxQP object, created at the first problem, then updated and warm-started."""
+    """One dense proxQP object, updated and warm-started; as the backend: capped runs, one cold retry
+    after a failed warm run, and a cold start after a failed solve."""
     import proxsuite
 
-    warm = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    px = proxsuite.proxqp
+    warm = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
     kept: list[Any] = []
 
-    def solve(p: QPProblem) -> np.ndarray:
+    def attempt(p: QPProblem) -> bool:
         if not kept:
-            qp = proxsuite.proxqp.dense.QP(p.n, 0, p.m, True)
+            qp = px.dense.QP(p.n, 0, p.m, True)
             qp.settings.eps_abs = cfg.eps_abs
             qp.settings.eps_rel = 0.0
-            qp.settings.max_iter = cfg.max_iterations
+            for key, value in proxsuite_settings(cfg.max_iterations // 2).items():
+                setattr(qp.settings, key, value)
             qp.settings.verbose = False
             qp.init(*proxsuite_data(p))
             kept.append(qp)
@@ -51,7 +54,18 @@ def _proxsuite_solver(cfg: SolverConfig) -> Solve:
             kept[0].settings.initial_guess = warm
             kept[0].update(*proxsuite_data(p))
         kept[0].solve()
-        return np.asarray(kept[0].results.x)
+        return bool(kept[0].results.info.status == px.QPSolverOutput.PROXQP_SOLVED)
+
+    def solve(p: QPProblem) -> np.ndarray:
+        was_warm = bool(kept)
+        ok = attempt(p)
+        if not ok and was_warm:
+            kept.clear()
+            ok = attempt(p)
+        qp = kept[0]
+        if not ok:
+            kept.clear()
+        return np.asarray(qp.results.x)
 
     return solve
 
@@ -100,7 +114,7 @@ class FloorReplay:
         self.dyn = robot.model.createData()
         self.fid = robot.frame_id(frame)
         self.geom = robot.geometry_model if pairs else None
-        self.gdata = pin.GeometryData(self.geom) if self.geom is not None else None
+        self.gdata = robot.geometry_data() if self.geom is not None else None  # as the constraint queries
         self.solve = SOLVERS[solver.backend](solver)
         self.zero = np.zeros(robot.nv)
         self.stages: dict[str, list[float]] = {s: [] for s in self.STAGES}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numba
@@ -15,6 +16,10 @@ from taskqp.solver.problem import QPProblem, SolverResult
 from taskqp.tasks.base import Task
 
 
+class RelaxationWarning(UserWarning):
+    """Rows were relaxed to what the box can reach: a constraint could not be met as written."""
+
+
 @numba.njit(cache=True)
 def _relax(
     C: np.ndarray,
@@ -23,11 +28,14 @@ def _relax(
     row_lower: np.ndarray,
     row_upper: np.ndarray,
     used: np.ndarray,
+    relaxed_rows: np.ndarray,
 ) -> int:
-    """Bring the bounds of the rows ``used`` within what the box [lower, upper] can reach; count them.
+    """Bring the bounds of the rows ``used`` within what the box [lower, upper] can reach; count them
+    and mark them in ``relaxed_rows`` (bool, every row).
 
     Compiled, and over the used rows only: the rows left empty have infinite bounds and stay so."""
     relaxed = 0
+    relaxed_rows[:] = False
     for r in used:
         reach_hi = 0.0
         reach_lo = 0.0
@@ -38,9 +46,11 @@ def _relax(
         if row_lower[r] > reach_hi:
             row_lower[r] = reach_hi
             relaxed += 1
+            relaxed_rows[r] = True
         if row_upper[r] < reach_lo:
             row_upper[r] = reach_lo
             relaxed += 1
+            relaxed_rows[r] = True
     return relaxed
 
 
@@ -134,9 +144,14 @@ class TaskQP:
         self._used_rows = np.zeros(start, dtype=np.int64)  # indices of the rows filled at this build
         self._minus_inf, self._plus_inf = np.full(nv, -INFINITY), np.full(nv, INFINITY)
         self.backend = make_backend(config, nv, start)
+        self._relaxed = np.zeros(start, dtype=bool)
         self.constraint_rows: list[ConstraintRows] = []
         self.last: SolverResult | None = None
+        # Counters for warnings and summaries (none is computed for the log on the hot path).
         self.relaxed_rows = 0  # rows brought within the box's reach at the last build
+        self.relaxed_total = 0  # summed over builds since start
+        self.failures = 0  # failed solves since start
+        self.worst_iterations = 0  # most iterations one solve took since start
 
     def build(self, state: RobotState) -> QPProblem:
         """Update every task and constraint at ``state`` and fill the problem buffers."""
@@ -197,8 +212,35 @@ class TaskQP:
         # A row asking more than any q̈ in the box can give (a pair already inside its safety distance
         # with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
         # whole QP infeasible; it asks for the most the box allows instead, and is counted.
-        self.relaxed_rows = _relax(p.C, p.lower, p.upper, p.row_lower, p.row_upper, used_rows[:count])
+        self.relaxed_rows = _relax(
+            p.C, p.lower, p.upper, p.row_lower, p.row_upper, used_rows[:count], self._relaxed
+        )
+        if self.relaxed_rows:
+            self._report_relaxation()
         return p
+
+    def reset(self) -> None:
+        """Zero the counters (a controller's start)."""
+        self.relaxed_rows = self.relaxed_total = self.failures = self.worst_iterations = 0
+
+    def _report_relaxation(self) -> None:
+        first = self.relaxed_total == 0
+        self.relaxed_total += self.relaxed_rows
+        owners = [
+            c.name
+            for c, rows in zip(self.constraints, self._row_slices, strict=True)
+            if self._relaxed[rows].any()
+        ]
+        message = (
+            f"{self.relaxed_rows} row(s) of {', '.join(owners)} asked more than the acceleration box allows "
+            "and were relaxed to its reach"
+        )
+        if self.config.relaxation == "error":
+            raise SolverError(f"{message} (solver.relaxation: error)", self.problem.copy())
+        if first:
+            warnings.warn(
+                f"{message}; counted in solver.relaxed_rows from now on", RelaxationWarning, stacklevel=3
+            )
 
     def solve(self, state: RobotState) -> np.ndarray:
         """q̈ (rad/s²) at ``state``; raises :class:`SolverError` carrying a copy of the problem on failure."""
@@ -214,7 +256,9 @@ class TaskQP:
             )
         result = self.backend.solve(problem)
         self.last = result
+        self.worst_iterations = max(self.worst_iterations, result.iterations)
         if not result.ok:
+            self.failures += 1
             raise SolverError(f"QP backend {self.config.backend!r} failed: {result.status}", problem.copy())
         # Box bounds are hard: remove the solver's tolerance-level excursions past them.
         _clip(result.x, problem.lower, problem.upper)
