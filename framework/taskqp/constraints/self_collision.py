@@ -29,8 +29,10 @@ pairs cost the solver nothing. Distances come from one batched pinocchio/coal qu
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
+import numba
 import numpy as np
 import pinocchio as pin
 from pydantic import Field
@@ -56,16 +58,76 @@ class SelfCollisionConfig(ConstraintConfig):
     braking: Annotated[float, Field(gt=0, le=1)] = 0.3  # share of the box's deceleration a pair counts on
 
 
-def _wrenches(normal: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """Rows [n, p × n] for k normals and points (k, 3) → (k, 6); np.cross costs ~15 µs here."""
-    out = np.empty((normal.shape[0], 6))
-    out[:, :3] = normal
-    nx, ny, nz = normal.T
-    px, py, pz = point.T
-    out[:, 3] = py * nz - pz * ny
-    out[:, 4] = pz * nx - px * nz
-    out[:, 5] = px * ny - py * nx
-    return out
+@numba.njit(cache=True)
+def _rows(
+    d: np.ndarray,
+    normal: np.ndarray,
+    p1: np.ndarray,
+    p2: np.ndarray,
+    J: np.ndarray,
+    support1: np.ndarray,
+    support2: np.ndarray,
+    v: np.ndarray,
+    a_max: np.ndarray,
+    d_i: np.ndarray,
+    d_s: np.ndarray,
+    dt: float,
+    braking: float,
+    lookahead: float,
+    damping: float,
+    offset: float,
+    xi: np.ndarray,
+    jd: np.ndarray,
+    lower: np.ndarray,
+) -> int:
+    """Each pair's row J_d (into ``jd``) and lower bound (into ``lower``, m/s²); returns how many were
+    saturated. Compiled, one pass per pair: the same in numpy is ~30 calls on (pairs, nv) arrays.
+
+    With a WORLD spatial Jacobian (v₀, ω): v_p = v₀ + ω × p, so nᵀ v_p = [n, p × n]ᵀ (v₀, ω)."""
+    saturated = 0
+    w1 = np.empty(6)
+    w2 = np.empty(6)
+    for k in range(d.shape[0]):
+        for w, p in ((w1, p1), (w2, p2)):
+            w[0], w[1], w[2] = normal[k, 0], normal[k, 1], normal[k, 2]
+            w[3] = p[k, 1] * normal[k, 2] - p[k, 2] * normal[k, 1]
+            w[4] = p[k, 2] * normal[k, 0] - p[k, 0] * normal[k, 2]
+            w[5] = p[k, 0] * normal[k, 1] - p[k, 1] * normal[k, 0]
+        d_dot = 0.0  # m/s
+        reach = 0.0  # m/s², the most |d̈| the acceleration box gives
+        for j in range(J.shape[1]):
+            c1 = 0.0
+            c2 = 0.0
+            for r in range(6):
+                c1 += w1[r] * J[r, j]
+                c2 += w2[r] * J[r, j]
+            value = c2 * support2[k, j] - c1 * support1[k, j]
+            jd[k, j] = value
+            d_dot += value * v[j]
+            reach += abs(value) * a_max[j]
+        a = braking * reach
+        gap = max(d[k] - d_s[k], 0.0)
+        stop = math.sqrt(a * a * dt * dt + 2.0 * a * gap) - a * dt  # m/s, fastest approach still stoppable
+        bound = (-stop - d_dot) / dt
+        if min(d[k], d[k] + d_dot * lookahead) < d_i[k]:  # in the (looked-ahead) zone: the damper
+            span = (d[k] - d_s[k]) / (d_i[k] - d_s[k])
+            if damping > 0.0:
+                gain = damping
+            else:
+                if xi[k] == 0.0:  # entering: ξ is chosen once
+                    xi[k] = automatic_damping(-d_dot, span, offset)
+                gain = xi[k]
+            damper = (-gain * max(span, 0.0) - d_dot) / dt
+            bound = max(bound, min(damper, a))
+        else:
+            xi[k] = 0.0
+        # From a state the braking bound calls too fast (J_d changed within the step, or the pair came
+        # in faster than it could see), brake as hard as the acceleration box allows; counted.
+        if bound > reach * _FULL:
+            saturated += 1
+            bound = reach * _FULL
+        lower[k] = -INFINITY if bound < -reach else bound  # a row that cannot bind has no bound
+    return saturated
 
 
 class SelfCollision(Constraint):
@@ -108,6 +170,7 @@ class SelfCollision(Constraint):
         self._results: list = []
         self._results_of: object = None
         self._upper = np.full(n, INFINITY)
+        self._jd, self._lower = np.zeros((n, robot.nv)), np.zeros(n)  # the rows, rewritten every step
         self.saturated_rows = 0  # rows at the box's full deceleration at the last update
         self.saturated_total = 0  # summed since reset
 
@@ -128,37 +191,27 @@ class SelfCollision(Constraint):
         normal = np.array([r.normal for r in results])  # (k, 3), from body 1 to body 2
         p1 = np.array([r.getNearestPoint1() for r in results])  # (k, 3), world
         p2 = np.array([r.getNearestPoint2() for r in results])
-        # With a WORLD spatial Jacobian (v₀, ω): v_p = v₀ + ω × p, so nᵀ v_p = [n, p × n]ᵀ (v₀, ω).
-        J = state.data.J
-        jd = (_wrenches(normal, p2) @ J) * self._support2
-        jd -= (_wrenches(normal, p1) @ J) * self._support1
-        d_dot = jd @ state.v  # m/s
-        dt = self.timestep
-        reach = np.abs(jd) @ self._a_max  # m/s², the most |d̈| the acceleration box gives
-        a = self.cfg.braking * reach
-        gap = np.maximum(d - self.d_s, 0.0)
-        stop = np.sqrt(a * a * dt * dt + 2.0 * a * gap) - a * dt  # m/s, fastest approach still stoppable
-        lower = (-stop - d_dot) / dt  # m/s², on J_d q̈
-        inside = np.minimum(d, d + d_dot * self.cfg.lookahead) < self.d_i
-        self._xi[~inside] = 0.0
-        if inside.any():
-            span = (d[inside] - self.d_s[inside]) / (self.d_i[inside] - self.d_s[inside])
-            if self.cfg.damping > 0:
-                xi = np.full(span.size, self.cfg.damping)
-            else:
-                xi = self._xi[inside]
-                entering = xi == 0.0
-                xi[entering] = automatic_damping(
-                    -d_dot[inside][entering], span[entering], self.cfg.damping_offset
-                )
-                self._xi[inside] = xi
-            damper = (-xi * np.maximum(span, 0.0) - d_dot[inside]) / dt
-            lower[inside] = np.maximum(lower[inside], np.minimum(damper, a[inside]))
-        # From a state the braking bound calls too fast (J_d changed within the step, or the pair came
-        # in faster than it could see), brake as hard as the acceleration box allows; counted.
-        saturated = lower > reach * _FULL
-        self.saturated_rows = int(np.count_nonzero(saturated))
+        cfg = self.cfg
+        self.saturated_rows = _rows(
+            d,
+            normal,
+            p1,
+            p2,
+            state.data.J,
+            self._support1,
+            self._support2,
+            state.v,
+            self._a_max,
+            self.d_i,
+            self.d_s,
+            self.timestep,
+            cfg.braking,
+            cfg.lookahead,
+            cfg.damping,
+            cfg.damping_offset,
+            self._xi,
+            self._jd,
+            self._lower,
+        )
         self.saturated_total += self.saturated_rows
-        np.minimum(lower, reach * _FULL, out=lower)
-        lower[lower < -reach] = -INFINITY  # cannot bind: no bound at all
-        return ConstraintRows(matrix=jd, row_lower=lower, row_upper=self._upper)
+        return ConstraintRows(matrix=self._jd, row_lower=self._lower, row_upper=self._upper)
