@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numba
 import numpy as np
@@ -24,8 +24,10 @@ MIN_DAMPER_SPAN = 0.1  # (d − d_s)/(d_i − d_s) floor when choosing automatic
 # the zone (or past d_s) must not make ξ, and so the demanded push-back, explode.
 
 
-@numba.njit(cache=True)  # compiled: called from the constraints' compiled kernels, scalars or arrays
-def automatic_damping(approach_speed: np.ndarray | float, span: np.ndarray | float, offset: float) -> Any:
+@numba.njit(
+    "float64(float64, float64, float64)", cache=True
+)  # compiled: called from the constraints' compiled kernels, scalars or arrays
+def automatic_damping(approach_speed: float, span: float, offset: float) -> float:
     """mc_rtc's automatic ξ on entering the zone: satisfied on entry, plus ``offset``.
 
     ``approach_speed`` is −ḋ (positive when closing in), ``span`` is (d − d_s)/(d_i − d_s).

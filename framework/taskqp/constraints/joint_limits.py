@@ -31,7 +31,7 @@ from taskqp.robot.state import RobotState
 Fraction = Annotated[float, Field(gt=0, lt=1)]
 
 
-@numba.njit(cache=True)
+@numba.njit("UniTuple(f8, 2)(f8, f8, int64, int64, f8, f8, f8, f8, f8, f8, f8, f8[:, :])", cache=True)
 def _side(
     d: float,
     approach: float,
@@ -65,7 +65,9 @@ def _side(
     return min(max((hard - approach) / dt, -a), a), (damped - approach) / dt
 
 
-@numba.njit(cache=True)
+@numba.njit(
+    "void(f8[:], f8[:], f8[:, :], f8[:], f8[:], f8[:], f8[:], f8, f8, f8, f8[:, :], f8[:], f8[:])", cache=True
+)
 def _bounds(
     q: np.ndarray,
     v: np.ndarray,

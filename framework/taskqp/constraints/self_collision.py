@@ -58,7 +58,10 @@ class SelfCollisionConfig(ConstraintConfig):
     braking: Annotated[float, Field(gt=0, le=1)] = 0.3  # share of the box's deceleration a pair counts on
 
 
-@numba.njit(cache=True)
+@numba.njit(
+    "int64(" + "f8[:], " + "f8[:, :], " * 6 + "f8[:], " * 4 + "f8, " * 5 + "f8[:], f8[:, :], f8[:])",
+    cache=True,
+)
 def _rows(
     d: np.ndarray,
     normal: np.ndarray,

@@ -20,7 +20,7 @@ class RelaxationWarning(UserWarning):
     """Rows were relaxed to what the box can reach: a constraint could not be met as written."""
 
 
-@numba.njit(cache=True)
+@numba.njit("int64(f8[:, :], f8[:], f8[:], f8[:], f8[:], int64[:], boolean[:])", cache=True)
 def _relax(
     C: np.ndarray,
     lower: np.ndarray,
@@ -54,7 +54,7 @@ def _relax(
     return relaxed
 
 
-@numba.njit(cache=True)
+@numba.njit("int64(f8[:, :], f8[:], f8[:], f8[:], int64, int64, f8)", cache=True)
 def _active_rows(
     C: np.ndarray,
     x: np.ndarray,
@@ -76,7 +76,7 @@ def _active_rows(
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit("int64(f8[:], f8[:], f8[:], f8)", cache=True)
 def _active_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float) -> int:
     """How many of the bounds lower ≤ x ≤ upper are active at x."""
     n = 0
@@ -88,7 +88,7 @@ def _active_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: flo
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit("int64(f8[:], f8[:])", cache=True)
 def _first_empty(lower: np.ndarray, upper: np.ndarray) -> int:
     """Index of the first variable with lower > upper, −1 if none."""
     for j in range(lower.shape[0]):
@@ -97,7 +97,7 @@ def _first_empty(lower: np.ndarray, upper: np.ndarray) -> int:
     return -1
 
 
-@numba.njit(cache=True)
+@numba.njit("void(f8[:], f8[:], f8[:])", cache=True)
 def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
     """x := clip(x, lower, upper) in place (compiled: np.clip's dispatch costs more than the work)."""
     for j in range(x.shape[0]):

@@ -14,7 +14,7 @@ from taskqp.robot.state import RobotState
 from taskqp.tasks.base import Task, TaskConfig
 
 
-@numba.njit(cache=True)
+@numba.njit("void(f8[:], f8[:], f8[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])", cache=True)
 def _rows(
     error: np.ndarray,
     v: np.ndarray,
