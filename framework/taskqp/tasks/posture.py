@@ -10,12 +10,37 @@ generator's feed-forward (``ref_velocity``, ``ref_acceleration``) is weighed lik
 
 from __future__ import annotations
 
+import math
+from typing import ClassVar
+
+import numba
 import numpy as np
 from pydantic import Field
 
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 from taskqp.tasks.base import Task, TaskConfig
+
+
+@numba.njit("void(f8[:], f8[:], f8[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])", cache=True)
+def _rows(
+    error: np.ndarray,
+    v: np.ndarray,
+    ref_velocity: np.ndarray,
+    ref_acceleration: np.ndarray,
+    stiffness: float,
+    damping: float,
+    scale: np.ndarray,
+    error_velocity: np.ndarray,
+    desired: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """Task.update's law for J = I, J̇q̇ = 0, one joint at a time (compiled: the same with numpy is ~10
+    small-array calls): ė = q̇ − v_ref (all joints, as Task.update), a* = −K e − D ė + a_ref, b = scale a*."""
+    for i in range(error.shape[0]):
+        error_velocity[i] = v[i] - ref_velocity[i]
+        desired[i] = -stiffness * error[i] - damping * error_velocity[i] + ref_acceleration[i]
+        b[i] = scale[i] * desired[i]
 
 
 class PostureConfig(TaskConfig):
@@ -26,6 +51,7 @@ class PostureTask(Task):
     """All controlled joints (dim = nv); partial targets leave the other joints at their start value."""
 
     Config = PostureConfig
+    constant_rows: ClassVar[bool] = True  # A changes only with rows_version (see TaskQP)
 
     def __init__(self, config: PostureConfig, robot: RobotModel) -> None:
         self.dim = robot.nv
@@ -40,6 +66,11 @@ class PostureTask(Task):
         self.overridden = np.zeros(robot.nv, dtype=bool)  # joints whose reference is overridden
         self._override = np.zeros(robot.nv)  # rad, where overridden
         self._share = np.ones(robot.nv)  # of the override in the tracked target, where overridden
+        # A = diag(√w · dim_weight) on the selected joints is constant: written again only when the
+        # weight changes (see update).
+        self._selected = np.ones(robot.nv) if self.selection is None else self.selection.astype(float)
+        self._rows_of: tuple[int, float] | None = None  # (id of the A written, weight), for update
+        self.rows_version = 0  # counts the writes of A, for TaskQP's kept block of H
 
     def hold(self, state: RobotState) -> None:
         self.target[:] = state.q
@@ -75,24 +106,37 @@ class PostureTask(Task):
         else:
             self.target[:] = target
 
-    def update(self, state: RobotState) -> None:
-        """:meth:`Task.update`, with a generator's feed-forward (``ref_velocity``, ``ref_acceleration``)
-        weighed like its reference on overridden joints: an overridden joint does not keep its speed."""
-        if not self.overridden.any():
-            super().update(state)
-            return
-        v, a = self.ref_velocity.copy(), self.ref_acceleration.copy()
-        keep = np.where(self.overridden, 1.0 - self._share, 1.0)
-        self.ref_velocity *= keep
-        self.ref_acceleration *= keep
-        try:
-            super().update(state)
-        finally:  # the generator's own values, for it to read or keep
-            self.ref_velocity[:] = v
-            self.ref_acceleration[:] = a
-
     def compute(self, state: RobotState) -> None:
         np.subtract(state.q, self.target, out=self.error)
         if self.overridden.any():
             self.error[:] = state.q - self.tracked()
         self.jacobian[:] = self._identity  # J = I (the last update may have masked it); J̇q̇ = 0
+
+    def update(self, state: RobotState) -> None:
+        """:meth:`Task.update` for J = I: one compiled loop, and A rewritten only when needed; the
+        generator's ``ref_velocity``/``ref_acceleration`` are left as it wrote them."""
+        self.compute(state)
+        if self._unselected is not None:  # as Task.update leaves J: rows on the selected joints only
+            self.jacobian[:, self._unselected] = 0.0
+        if self._rows_of != (id(self.A), self.weight):  # a new weight, or the solver gave new buffers
+            self._scale = math.sqrt(self.weight) * self.dim_weight
+            self.A[:] = np.diag(self._scale * self._selected)
+            self._rows_of = (id(self.A), self.weight)
+            self.rows_version += 1
+        v_ref, a_ref = self.ref_velocity, self.ref_acceleration
+        if self.overridden.any():
+            # The generator's feed-forward weighs like its reference: an overridden joint loses its speed.
+            keep = np.where(self.overridden, 1.0 - self._share, 1.0)
+            v_ref, a_ref = v_ref * keep, a_ref * keep
+        _rows(
+            self.error,
+            state.v,
+            v_ref,
+            a_ref,
+            self.stiffness,
+            self.damping,
+            self._scale,
+            self.error_velocity,
+            self.desired_acceleration,
+            self.b,
+        )
