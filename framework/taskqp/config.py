@@ -35,6 +35,8 @@ class ControllerConfig(BaseModel):
     timestep: float = Field(0.012, gt=0)  # s; 12 ms is Pepper's DCM cycle
     integration: Literal["open_loop", "closed_loop"] = "open_loop"  # open loop: from the desired state
     duration: float | None = Field(None, gt=0)  # s; None: until stopped
+    # Share of steps the solver may fail (command held) before `taskqp run` exits with code 1.
+    max_failed_share: float = Field(0.05, ge=0, le=1)
     interface: dict[str, Any] = {"type": "kinematic"}
     solver: SolverConfig = SolverConfig()
     tasks: list[dict[str, Any]] = []
@@ -103,14 +105,20 @@ def load_controller_config(path: str | Path) -> tuple[ControllerConfig, str]:
         raise ConfigError("expected a mapping at the top level", file=file)
     config = validate(ControllerConfig, data, file=file)
     require_finite(config, file=file, exclude={*SECTIONS, "interface"})  # sections: by validate_entry
-    robot = config.robot
-    if robot.endswith((".yaml", ".yml")) and not Path(robot).is_absolute():
-        config = config.model_copy(update={"robot": str(Path(path).parent / robot)})
     for section in SECTIONS:  # every typed section, before anything heavy is loaded
         for i, entry in enumerate(getattr(config, section)):
             validate_entry(section, entry, file=file, loc=(section, i))
     validate_entry("interfaces", config.interface, file=file, loc=("interface",))
     return config, file
+
+
+def robot_reference(config: ControllerConfig, file: str | None) -> str:
+    """``robot:`` as :func:`taskqp.robot.model.load_robot` takes it: a registered name, or a module
+    path, a relative one taken from the controller file's folder (the config keeps it as written)."""
+    robot = config.robot
+    if file is not None and robot.endswith((".yaml", ".yml")) and not Path(robot).is_absolute():
+        return str(Path(file).parent / robot)
+    return robot
 
 
 def resolved_config(config: ControllerConfig, file: str | None = None) -> dict[str, Any]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 
+import numba
 import numpy as np
 
 from taskqp.constraints.base import INFINITY, Constraint, ConstraintRows
@@ -19,8 +20,97 @@ class RelaxationWarning(UserWarning):
     """Rows were relaxed to what the box can reach: a constraint could not be met as written."""
 
 
+@numba.njit("int64(f8[:, :], f8[:], f8[:], f8[:], f8[:], int64[:], boolean[:])", cache=True)
+def _relax(
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    used: np.ndarray,
+    relaxed_rows: np.ndarray,
+) -> int:
+    """Bring the bounds of the rows ``used`` within what the box [lower, upper] can reach; count them
+    and mark them in ``relaxed_rows`` (bool, every row).
+
+    Compiled, and over the used rows only: the rows left empty have infinite bounds and stay so."""
+    relaxed = 0
+    relaxed_rows[:] = False
+    for r in used:
+        reach_hi = 0.0
+        reach_lo = 0.0
+        for j in range(C.shape[1]):
+            at_upper, at_lower = C[r, j] * upper[j], C[r, j] * lower[j]
+            reach_hi += max(at_upper, at_lower)
+            reach_lo += min(at_upper, at_lower)
+        if row_lower[r] > reach_hi:
+            row_lower[r] = reach_hi
+            relaxed += 1
+            relaxed_rows[r] = True
+        if row_upper[r] < reach_lo:
+            row_upper[r] = reach_lo
+            relaxed += 1
+            relaxed_rows[r] = True
+    return relaxed
+
+
+@numba.njit("int64(f8[:, :], f8[:], f8[:], f8[:], int64, int64, f8)", cache=True)
+def _active_rows(
+    C: np.ndarray,
+    x: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    start: int,
+    stop: int,
+    tol: float,
+) -> int:
+    """How many of the rows start..stop−1 are at one of their bounds at x (compiled: the log asks
+    every step, and numpy's per-call cost would be most of it)."""
+    n = 0
+    for r in range(start, stop):
+        cx = 0.0
+        for j in range(x.shape[0]):
+            cx += C[r, j] * x[j]
+        if cx - row_lower[r] <= tol or row_upper[r] - cx <= tol:
+            n += 1
+    return n
+
+
+@numba.njit("int64(f8[:], f8[:], f8[:], f8)", cache=True)
+def _active_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float) -> int:
+    """How many of the bounds lower ≤ x ≤ upper are active at x."""
+    n = 0
+    for j in range(x.shape[0]):
+        if x[j] - lower[j] <= tol:
+            n += 1
+        if upper[j] - x[j] <= tol:
+            n += 1
+    return n
+
+
+@numba.njit("int64(f8[:], f8[:])", cache=True)
+def _first_empty(lower: np.ndarray, upper: np.ndarray) -> int:
+    """Index of the first variable with lower > upper, −1 if none."""
+    for j in range(lower.shape[0]):
+        if lower[j] > upper[j]:
+            return j
+    return -1
+
+
+@numba.njit("void(f8[:], f8[:], f8[:])", cache=True)
+def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+    """x := clip(x, lower, upper) in place (compiled: np.clip's dispatch costs more than the work)."""
+    for j in range(x.shape[0]):
+        x[j] = min(max(x[j], lower[j]), upper[j])
+
+
 class TaskQP:
-    """min Σ ‖A_i q̈ − b_i‖² + λ‖q̈‖² under every constraint's bounds and rows."""
+    """min Σ ‖A_i q̈ − b_i‖² + λ‖q̈‖² under every constraint's bounds and rows.
+
+    A task with ``constant_rows = True`` (the posture task) promises that its A changes only when
+    its ``rows_version`` does: its block of H = Σ A_iᵀA_i is kept, with λI, and recomputed only then.
+    Its rows come first in the stacked A, so the per-step product runs over the other rows only.
+    """
 
     def __init__(
         self, tasks: Sequence[Task], constraints: Sequence[Constraint], nv: int, config: SolverConfig
@@ -32,18 +122,27 @@ class TaskQP:
         rows = sum(t.dim for t in self.tasks)
         self._A = np.zeros((rows, nv))
         self._b = np.zeros(rows)
+        self._constant = [t for t in self.tasks if getattr(t, "constant_rows", False)]
         start = 0
-        for task in self.tasks:  # tasks write their rows straight into the stacked arrays (views)
-            task.A = self._A[start : start + task.dim]
+        for task in self._constant + [t for t in self.tasks if t not in self._constant]:
+            task.A = self._A[start : start + task.dim]  # tasks write their rows straight into the stack
             task.b = self._b[start : start + task.dim]
             start += task.dim
+        first_varying = sum(t.dim for t in self._constant)
+        self._A_varying = self._A[first_varying:]
+        self._A_constant = self._A[:first_varying]
+        self._H_constant = np.zeros((nv, nv))  # λI + Σ AᵀA of the constant tasks
+        self._constant_versions: tuple[int, ...] | None = None
         self._row_slices = []
         start = 0
         for c in self.constraints:
             self._row_slices.append(slice(start, start + c.max_rows))
             start += c.max_rows
         self.problem = QPProblem.allocate(nv, start)
-        self._reg = config.regularization * np.eye(nv)
+        self._used = [0] * len(self.constraints)  # rows each constraint filled at the last build
+        self._row_index = np.arange(start)
+        self._used_rows = np.zeros(start, dtype=np.int64)  # indices of the rows filled at this build
+        self._minus_inf, self._plus_inf = np.full(nv, -INFINITY), np.full(nv, INFINITY)
         self.backend = make_backend(config, nv, start)
         self._relaxed = np.zeros(start, dtype=bool)
         self.constraint_rows: list[ConstraintRows] = []
@@ -59,35 +158,63 @@ class TaskQP:
         for task in self.tasks:
             task.update(state)
         p = self.problem
-        np.matmul(self._A.T, self._A, out=p.H)
-        p.H += self._reg
+        versions = tuple(t.rows_version for t in self._constant)  # type: ignore[attr-defined]
+        if versions != self._constant_versions:
+            np.matmul(self._A_constant.T, self._A_constant, out=self._H_constant)
+            self._H_constant.flat[:: self.nv + 1] += self.config.regularization
+            self._constant_versions = versions
+        np.matmul(self._A_varying.T, self._A_varying, out=p.H)
+        p.H += self._H_constant
         np.matmul(self._b, self._A, out=p.g)
         np.negative(p.g, out=p.g)
-        p.lower[:] = -INFINITY
-        p.upper[:] = INFINITY
         self.constraint_rows = []
-        for c, rows in zip(self.constraints, self._row_slices, strict=True):
+        bounded = False
+        used_rows = self._used_rows
+        count = 0
+        for j, (c, rows) in enumerate(zip(self.constraints, self._row_slices, strict=True)):
             r = c.update(state)
             self.constraint_rows.append(r)
+            # The first constraint with bounds sets the box, the others narrow it.
             if r.lower is not None:
-                np.maximum(p.lower, r.lower, out=p.lower)
+                if bounded:
+                    np.maximum(p.lower, r.lower, out=p.lower)
+                else:
+                    p.lower[:] = r.lower
             if r.upper is not None:
-                np.minimum(p.upper, r.upper, out=p.upper)
-            used = r.rows
-            block = p.C[rows]
+                if bounded:
+                    np.minimum(p.upper, r.upper, out=p.upper)
+                else:
+                    p.upper[:] = r.upper
+            if not bounded and (r.lower is not None or r.upper is not None):
+                if r.lower is None:
+                    p.lower[:] = -INFINITY
+                if r.upper is None:
+                    p.upper[:] = INFINITY
+                bounded = True
+            used, before = r.rows, self._used[j]
+            if used > c.max_rows:
+                raise SolverError(f"constraint {c.name!r} gave {used} rows, more than max_rows={c.max_rows}")
             if used:
-                if used > c.max_rows:
-                    raise SolverError(
-                        f"constraint {c.name!r} gave {used} rows, more than max_rows={c.max_rows}"
-                    )
-                block[:used] = r.matrix
-                p.row_lower[rows.start : rows.start + used] = r.row_lower
-                p.row_upper[rows.start : rows.start + used] = r.row_upper
-            if used < c.max_rows:
-                block[used:] = 0.0
-                p.row_lower[rows.start + used : rows.stop] = -INFINITY
-                p.row_upper[rows.start + used : rows.stop] = INFINITY
-        self._relax_rows(p)
+                end = rows.start + used
+                p.C[rows.start : end] = r.matrix
+                p.row_lower[rows.start : end] = r.row_lower
+                p.row_upper[rows.start : end] = r.row_upper
+                used_rows[count : count + used] = self._row_index[rows.start : end]
+                count += used
+            if used < before:  # only the rows this constraint filled last time and not now are emptied
+                p.C[rows.start + used : rows.start + before] = 0.0
+                p.row_lower[rows.start + used : rows.start + before] = -INFINITY
+                p.row_upper[rows.start + used : rows.start + before] = INFINITY
+            self._used[j] = used
+        if not bounded:
+            p.lower[:] = -INFINITY
+            p.upper[:] = INFINITY
+        # A row asking more than any q̈ in the box can give (a pair already inside its safety distance
+        # with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
+        # whole QP infeasible; it asks for the most the box allows instead, and is counted.
+        self.relaxed_rows = _relax(
+            p.C, p.lower, p.upper, p.row_lower, p.row_upper, used_rows[:count], self._relaxed
+        )
         if self.relaxed_rows:
             self._report_relaxation()
         return p
@@ -115,33 +242,20 @@ class TaskQP:
                 f"{message}; counted in solver.relaxed_rows from now on", RelaxationWarning, stacklevel=3
             )
 
-    def _relax_rows(self, p: QPProblem) -> None:
-        """Bring each row's bounds within what the box can reach.
-
-        A row asking more than any q̈ in the box can give (a pair already inside its safety distance
-        with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
-        whole QP infeasible; it asks for the most the box allows instead, and is counted."""
-        if not p.m:
-            self.relaxed_rows = 0
-            return
-        at_upper, at_lower = p.C * p.upper, p.C * p.lower
-        reach_hi = np.maximum(at_upper, at_lower).sum(axis=1)
-        reach_lo = np.minimum(at_upper, at_lower).sum(axis=1)
-        too_high, too_low = p.row_lower > reach_hi, p.row_upper < reach_lo
-        self._relaxed = too_high | too_low
-        self.relaxed_rows = int(np.count_nonzero(too_high) + np.count_nonzero(too_low))
-        if self.relaxed_rows:
-            np.minimum(p.row_lower, reach_hi, out=p.row_lower)
-            np.maximum(p.row_upper, reach_lo, out=p.row_upper)
-
     def solve(self, state: RobotState) -> np.ndarray:
         """q̈ (rad/s²) at ``state``; raises :class:`SolverError` carrying a copy of the problem on failure."""
         return self.solve_built(self.build(state))
 
     def solve_built(self, problem: QPProblem) -> np.ndarray:
         """Solve what :meth:`build` filled in."""
-        if np.any(problem.lower > problem.upper):
-            bad = int(np.argmax(problem.lower - problem.upper))
+        p = problem
+        # A backend given NaN or inf spends its whole iteration budget (seconds with proxsuite) and fails.
+        if not (np.isfinite(p.H).all() and np.isfinite(p.g).all() and np.isfinite(p.C).all()) or any(
+            np.isnan(b).any() for b in (p.lower, p.upper, p.row_lower, p.row_upper)
+        ):
+            raise SolverError("non-finite QP data (a task or constraint produced NaN or inf)", p.copy())
+        bad = _first_empty(problem.lower, problem.upper)
+        if bad >= 0:
             raise SolverError(
                 f"empty bounds on joint {bad}: {problem.lower[bad]:.6g} > {problem.upper[bad]:.6g}",
                 problem.copy(),
@@ -153,7 +267,7 @@ class TaskQP:
             self.failures += 1
             raise SolverError(f"QP backend {self.config.backend!r} failed: {result.status}", problem.copy())
         # Box bounds are hard: remove the solver's tolerance-level excursions past them.
-        np.clip(result.x, problem.lower, problem.upper, out=result.x)
+        _clip(result.x, problem.lower, problem.upper)
         return result.x
 
     def active_rows(self, x: np.ndarray, tol: float = 1e-6) -> list[int]:
@@ -162,12 +276,10 @@ class TaskQP:
         counts = []
         for r, rows in zip(self.constraint_rows, self._row_slices, strict=True):
             n = 0
-            if r.lower is not None:
-                n += int(np.count_nonzero(x - r.lower <= tol))
-            if r.upper is not None:
-                n += int(np.count_nonzero(r.upper - x <= tol))
+            if r.lower is not None or r.upper is not None:
+                lower = r.lower if r.lower is not None else self._minus_inf
+                n += _active_bounds(x, lower, r.upper if r.upper is not None else self._plus_inf, tol)
             if r.rows:
-                cx = p.C[rows.start : rows.start + r.rows] @ x
-                n += int(np.count_nonzero((cx - r.row_lower <= tol) | (r.row_upper - cx <= tol)))
+                n += _active_rows(p.C, x, p.row_lower, p.row_upper, rows.start, rows.start + r.rows, tol)
             counts.append(n)
         return counts

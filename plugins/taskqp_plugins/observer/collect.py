@@ -42,7 +42,9 @@ _SEED_STRIDE = 1000  # worker w of seed s runs plugin and encoder seed s·1000 +
 
 
 def _etc() -> Path:
-    return Path(taskqp.__file__).resolve().parents[2] / "etc"
+    from taskqp.sim.cli import etc_dir
+
+    return etc_dir()
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
