@@ -270,7 +270,8 @@ def test_a_failed_qp_holds_flagged_and_logged_and_nothing_non_finite_leaves(
     run = subprocess.run(
         [TASKQP, "run", str(config), "--log", str(log)], capture_output=True, text=True, timeout=120
     )
-    assert run.returncode == 0 and "solver failures: 50" in run.stdout, (run.stdout, run.stderr)
+    # Every step failed: more than max_failed_share, so the run says so and exits 1.
+    assert run.returncode == 1 and "solver failed on 50 of 50 steps" in run.stdout, (run.stdout, run.stderr)
     table = pq.read_table(log)
     assert np.all(np.asarray(table["solver.ok"]) == 0) and np.asarray(table["solver.failures"])[-1] == 50
     for column in table.column_names:

@@ -491,7 +491,7 @@ class Worker:
                     rec["q_d"], rec["qdot_d"], rec["qddot_d"], rec["tau_d"], rec["enc"]
                 )
             if pusher is not None:
-                pusher.step(generator, ctrl.time)
+                pusher.step(generator, ctrl.time, seq, float(sensors.stamp))
             pending.append(rec)
             if len(pending) <= offset:
                 continue
@@ -667,9 +667,10 @@ class _Pusher:
         self._force = float(rng.choice(plan.forces)) * direction / np.linalg.norm(direction)
         self._link, self._point = plan.sites[int(rng.integers(len(plan.sites)))]
 
-    def step(self, generator: Any, now: float) -> None:
+    def step(self, generator: Any, now: float, seq: int, stamp: float) -> None:
         """Send the next push when its moment has come: during a pause long enough for it, with the
-        arm settled (still), or while the arm moves."""
+        arm settled (still), or while the arm moves. ``seq``, ``stamp``: the state just read, which the
+        touch answers (the protocol's acceptance rule)."""
         if now < self._busy_until:
             return
         duration = 2 * self._ramp + self._hold
@@ -680,7 +681,7 @@ class _Pusher:
         elif pause_left is not None:
             return
         msg = self.p.TouchMsg(self._link, np.array(self._point), self._force, duration, self._ramp)
-        self.publisher.put(self.p.encode_touch(msg, seq=self.count))
+        self.publisher.put(self.p.encode_touch(msg, seq, stamp))
         self.active = (self.count, self._link)
         self.log.append(
             {
