@@ -7,7 +7,6 @@ of the class registered under that type, so third-party plugins get the same che
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -59,40 +58,10 @@ def entry_class(kind: str, data: Any, *, file: str | None, loc: tuple[str | int,
     return cls
 
 
-def _non_finite(value: Any, loc: tuple[str | int, ...] = ()) -> tuple[tuple[str | int, ...], float] | None:
-    """The key path and value of the first inf or NaN in a validated (dumped) config, if any."""
-    if isinstance(value, float):
-        return None if math.isfinite(value) else (loc, value)
-    if isinstance(value, dict):
-        items: Any = value.items()
-    elif isinstance(value, list | tuple):
-        items = enumerate(value)
-    else:
-        return None
-    for key, child in items:
-        found = _non_finite(child, (*loc, key))
-        if found is not None:
-            return found
-    return None
-
-
-def require_finite(
-    config: BaseModel, *, file: str | None, loc: tuple[str | int, ...] = (), exclude: set[str] | None = None
-) -> None:
-    """Refuse inf and NaN anywhere in a validated config: pydantic's float fields accept them (and the
-    strings "inf", "nan"), and one would reach the QP as an unsolvable or NaN row."""
-    found = _non_finite(config.model_dump(mode="python", by_alias=True, exclude=exclude))
-    if found is not None:
-        where, value = found
-        raise ConfigError(f"must be a finite number, got {value}", file=file, loc=(*loc, *where))
-
-
 def validate_entry(kind: str, data: Any, *, file: str | None, loc: tuple[str | int, ...]) -> tuple[type, Any]:
     """(class, validated config) for one typed section; every number in it finite."""
     cls: Any = entry_class(kind, data, file=file, loc=loc)
-    config = validate(cls.Config, data, file=file, prefix=loc)
-    require_finite(config, file=file, loc=loc)
-    return cls, config
+    return cls, validate(cls.Config, data, file=file, prefix=loc)
 
 
 def load_controller_config(path: str | Path) -> tuple[ControllerConfig, str]:
@@ -102,7 +71,6 @@ def load_controller_config(path: str | Path) -> tuple[ControllerConfig, str]:
     if not isinstance(data, dict):
         raise ConfigError("expected a mapping at the top level", file=file)
     config = validate(ControllerConfig, data, file=file)
-    require_finite(config, file=file, exclude={*SECTIONS, "interface"})  # sections: by validate_entry
     robot = config.robot
     if robot.endswith((".yaml", ".yml")) and not Path(robot).is_absolute():
         config = config.model_copy(update={"robot": str(Path(path).parent / robot)})

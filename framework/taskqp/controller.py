@@ -31,6 +31,7 @@ from taskqp.robot.model import RobotModel, load_robot
 from taskqp.robot.state import RobotState
 from taskqp.solver.qp import TaskQP
 from taskqp.tasks.base import Task
+from taskqp.yamlio import require_finite
 
 STAGES = (
     "read",
@@ -79,6 +80,7 @@ class Controller:
         robot: RobotModel | None = None,
         log_path: str | None = None,
     ) -> None:
+        require_finite(config, file=file)  # a config built in Python has not been through validate()
         self.config = config
         self.file = file
         try:

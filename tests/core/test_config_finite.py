@@ -7,8 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from taskqp.config import load_controller_config
+from taskqp.config import ControllerConfig, load_controller_config
+from taskqp.controller import Controller
 from taskqp.errors import ConfigError
+from taskqp.robot.module import load_robot_module
+from taskqp.sim.config import SimConfig
+from taskqp.sim.scenario import Scenario
 from tests.conftest import taskqp_command
 
 GOOD = """\
@@ -70,3 +74,67 @@ def test_cli_exits_2_with_one_line(tmp_path: Path) -> None:
     assert result.stderr.strip().splitlines() == [
         f"taskqp: error: {path}: tasks[0].stiffness: must be a finite number, got inf"
     ]
+
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# (file, replace, with, key path): every other YAML the project loads, through the same check.
+OTHER_FILES = [
+    (
+        "robots/taskqp_robots/panda.yaml",
+        "panda_joint4: -2.356",
+        "panda_joint4: .nan",
+        "default_posture.panda_joint4",
+    ),
+    (
+        "robots/taskqp_robots/panda.yaml",
+        "panda_joint1: {acceleration: 15.0}",
+        "panda_joint1: {acceleration: .inf}",
+        "limits.panda_joint1.acceleration",
+    ),
+    ("etc/scenarios/push_left_forearm.yaml", "[0.0, 10.0, 0.0]", "[0.0, .inf, 0.0]", "touches[0].force[1]"),
+    ("etc/scenarios/push_left_forearm.yaml", "onset: 1.0", "onset: inf", "touches[0].onset"),
+    ("etc/sim/pepper.yaml", "kp: 20.0", "kp: .inf", "actuators.default.kp"),
+    ("etc/sim/pepper.yaml", "settle_time: 0.5", "settle_time: .inf", "settle_time"),
+]
+
+
+def _load(kind: str, path: Path) -> object:
+    if kind.startswith("robots/"):
+        return load_robot_module(path)
+    if kind.startswith("etc/scenarios/"):
+        return Scenario.load(path)
+    return SimConfig.load(path)
+
+
+@pytest.mark.parametrize(("source", "old", "new", "key"), OTHER_FILES)
+def test_non_finite_values_are_refused_in_every_yaml(
+    tmp_path: Path, source: str, old: str, new: str, key: str
+) -> None:
+    text = (ROOT / source).read_text()
+    assert old in text
+    path = tmp_path / Path(source).name
+    path.write_text(text.replace(old, new))
+    with pytest.raises(ConfigError) as err:
+        _load(source, path)
+    message = str(err.value)
+    assert message.startswith(f"{path}: {key}: must be a finite number, got "), message
+    assert "\n" not in message
+
+
+def test_the_unchanged_files_load(tmp_path: Path) -> None:
+    for source, *_ in OTHER_FILES:
+        path = tmp_path / Path(source).name
+        path.write_text((ROOT / source).read_text())
+        _load(source, path)
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [({"timestep": float("inf")}, "timestep"), ({"solver": {"eps_abs": float("inf")}}, "solver.eps_abs")],
+)
+def test_a_config_built_in_python_is_checked_by_the_controller(override: dict, key: str) -> None:
+    config = ControllerConfig.model_validate({"robot": "pepper", **override})
+    with pytest.raises(ConfigError) as err:
+        Controller(config)
+    assert str(err.value) == f"{key}: must be a finite number, got inf"
