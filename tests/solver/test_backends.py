@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from taskqp.config import ControllerConfig
@@ -134,3 +135,33 @@ def test_starting_inside_the_safety_distance_holds_the_pairs() -> None:
         worst = min(worst, float(np.min(sc.distances[inside] - start[inside])))
     assert ctrl.solver_failures == 0
     assert worst > -1e-3, worst  # held within GJK's millimetre, never pushed closer
+
+
+@pytest.mark.parametrize("kind", ["orientation", "transform"])
+def test_proxsuite_solves_a_task_only_qp_on_a_redundant_arm(kind: str) -> None:
+    """Panda (7 joints) with one orientation or transform task and nothing else, the arm moving: along
+    the task's null space H = AᵀA + λI curves only by λ, which proxsuite's default dual-infeasibility
+    test (eps_dual_inf = 1e-4) took for no curvature: it called this bounded QP unbounded
+    (PROXQP_DUAL_INFEASIBLE) on the very first solve of the orientation case."""
+    model = robot("panda")
+    config = ControllerConfig.model_validate(
+        {
+            "robot": "panda",
+            "timestep": 0.0005,
+            "tasks": [{"type": kind, "name": "hand", "frame": "panda_hand", "stiffness": 25.0}],
+        }
+    )
+    ctrl = Controller(config, robot=model)
+    ctrl.start()
+    start = ctrl.state.frame_placement(model.frame_id("panda_hand"))
+    target = start.copy()
+    target.rotation = start.rotation @ pin.exp3(
+        -2.5 * np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    )
+    ctrl.tasks["hand"].set_target(target)  # type: ignore[attr-defined]
+    ctrl.qdot_d[:] = [1.0, -0.8, 1.2, 0.6, -1.0, 0.8, 1.2]  # rad/s
+    for _ in range(50):
+        ctrl.step()
+        assert ctrl.solver_failures == 0, ctrl.last_error
+        p = ctrl.qp.problem  # no constraints: the optimum is H q̈ = −g, to proxsuite's eps_abs
+        assert np.max(np.abs(p.H @ ctrl.qddot_d + p.g)) <= config.solver.eps_abs

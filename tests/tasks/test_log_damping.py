@@ -26,9 +26,6 @@ def test_large_error_follows_the_damped_response(kind: str) -> None:
         {
             "robot": "panda",
             "timestep": DT,
-            # proxsuite reports this unconstrained first solve (H's eigenvalues 1e-6 … 5, no bounds)
-            # PROXQP_DUAL_INFEASIBLE; that is the solver layer's to fix, not what this test is about.
-            "solver": {"backend": "daqp"},
             "tasks": [{"type": kind, "name": "hand", "frame": "panda_hand", "stiffness": K}],
         }
     )

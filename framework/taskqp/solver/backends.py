@@ -74,6 +74,11 @@ class ProxsuiteBackend(Backend):
         qp.settings.eps_abs = self.config.eps_abs
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = self.config.max_iterations
+        # The cost ½‖A q̈ − b‖² + λ‖q̈‖² is bounded below, yet proxsuite certifies "unbounded" when a
+        # step d lowers it with ‖H d‖ ≤ eps_dual_inf ‖d‖. Along the tasks' null space (a redundant arm)
+        # H curves by λ alone, so its default 1e-4 must be set below λ: at λ = 1e-6, 1e-4 and 1e-5
+        # called 7 and 17 of 600 panda QPs unbounded, 1e-7 none.
+        qp.settings.eps_dual_inf = 0.1 * self.config.regularization
         qp.settings.verbose = False
         qp.init(*proxsuite_data(problem))
         self._qp = qp
