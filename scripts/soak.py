@@ -8,7 +8,7 @@ Measured from the robot's own states (a passive Zenoh subscriber) and /proc:
 * resident memory of both processes, after a warm-up minute (or a tenth of the run) and at the end;
 * refused commands and watchdog holds (both 0 in a healthy run).
 
-    .venv/bin/python scripts/soak.py --minutes 60
+    .venv/bin/python scripts/soak.py --minutes 60 [--rt-priority 50]
 Exit code 1 if RSS grew by 10 MB or more, the clock drifted (--max-drift µs/min or more), or a command was
 refused for another reason than being stale (an answer that came more than 3 cycles late: load).
 """
@@ -63,11 +63,19 @@ def main() -> int:
     parser.add_argument(
         "--max-drift", type=float, default=100.0, help="µs/min of clock drift that fail the run (default 100)"
     )
+    parser.add_argument(
+        "--rt-priority",
+        type=int,
+        default=0,
+        help="run both processes under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE), as a "
+        "deployment would; 0 (default): the normal scheduler",
+    )
     args = parser.parse_args()
     port = free_loopback_port()
     taskqp = str(Path(sys.executable).with_name("taskqp"))
+    realtime = ["chrt", "--fifo", str(args.rt_priority)] if args.rt_priority else []
     robot = subprocess.Popen(
-        [sys.executable, "-m", "taskqp.sim.process", "pepper", "--realtime", "--port", str(port)],
+        [*realtime, sys.executable, "-m", "taskqp.sim.process", "pepper", "--realtime", "--port", str(port)],
         stderr=subprocess.DEVNULL,
     )
     layout = p.JointLayout(load_robot("pepper").joint_names)
@@ -86,7 +94,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         config = Path(tmp) / "soak.yaml"
         config.write_text(CONTROLLER.format(port=port))
-        controller = subprocess.Popen([taskqp, "run", str(config)], stderr=subprocess.PIPE, text=True)
+        controller = subprocess.Popen(
+            [*realtime, taskqp, "run", str(config)], stderr=subprocess.PIPE, text=True
+        )
         try:
             total = args.minutes * 60
             warmup = min(60.0, total / 10)

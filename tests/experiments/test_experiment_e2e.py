@@ -30,7 +30,7 @@ def test_stop_on_contact_short(tmp_path: Path, env: dict[str, str]) -> None:
     assert result.returncode == 0, result.stderr
     assert "| pitch 0.8 | observer off |" in result.stdout
     document = json.loads((tmp_path / "metrics.json").read_text())
-    assert len(document["runs"]) == 3 * 4 and document["seeds"] == 1
+    assert len(document["runs"]) == 3 * 5 and document["seeds"] == 1
     for run in document["runs"]:
         force = truth_sum(Path(run["log"]), "contact")
         m = run["metrics"]

@@ -26,6 +26,7 @@ def base_log() -> dict[str, np.ndarray]:
     for joint in ARM:
         log[f"contact_observer.contact.{joint}"] = np.zeros(N)
         log[f"contact_observer.r.{joint}"] = np.zeros(N)
+        log[f"q_d.{joint}"] = np.zeros(N)
     return log
 
 
@@ -47,6 +48,31 @@ def test_contact_metrics() -> None:
     assert m["peak_contact_N"] == 10.0
     assert m["final_contact_N"] == 4.0
     assert m["contact_impulse_Ns"] == pytest.approx((10.0 + 699 * 4.0) * DT)  # 33.672 N·s
+
+
+def test_saturation_and_travel_after_detection() -> None:
+    """The actuator saturates 48 ms after the first contact, before the 72 ms detection; q_d of the
+    roll goes on by 0.1 rad after the detection."""
+    log = base_log()
+    log["interface.truth.contact.LForeArm"][300:] = 4.0
+    log["contact_observer.contact.LShoulderRoll"][306:] = 1
+    effort = np.array([5.4, 2.67, 1.5, 1.5])  # N·m
+    for i, joint in enumerate(ARM):
+        log[f"interface.truth.tau.{joint}"] = np.full(N, 0.5 * effort[i])
+    log["interface.truth.tau.LShoulderRoll"][304:] = -2.67  # at the limit, either sign
+    log["interface.truth.tau.LElbowYaw"][100] = 1.5  # before the contact: not counted
+    log["q_d.LShoulderRoll"][306:] = np.minimum(np.arange(N - 306) * 0.01, 0.1) + 0.3
+    log["q_d.LShoulderPitch"][:] = np.linspace(0.0, 1.0, N)  # moves before and after: 0.694 rad after
+    m = contact_metrics(log, SETTINGS, effort)
+    assert m["saturation_delay_ms"] == pytest.approx(48.0)
+    assert m["travel_after_detection_deg"] == pytest.approx(np.degrees((N - 1 - 306) / (N - 1)))
+    log["q_d.LShoulderPitch"][:] = 0.0
+    assert contact_metrics(log, SETTINGS, effort)["travel_after_detection_deg"] == pytest.approx(
+        np.degrees(0.1)
+    )
+    log["interface.truth.tau.LShoulderRoll"][304:] = 2.6  # below the limit
+    assert math.isnan(contact_metrics(log, SETTINGS, effort)["saturation_delay_ms"])
+    assert math.isnan(contact_metrics(log, SETTINGS)["saturation_delay_ms"])
 
 
 def test_contact_metrics_without_observer_or_contact() -> None:
@@ -90,6 +116,34 @@ def test_push_metrics() -> None:
     assert m["push_impulse_Ns"] == pytest.approx((83 * 10.0 + 23 * 5.0) * DT)
     assert m["peak_push_N"] == 10.0
     assert m["displacement_mm"] == pytest.approx(5.0)
+    assert math.isnan(m["reachable_pushes"])  # no thresholds in the log
+
+
+def test_pushes_within_reach() -> None:
+    """A push is within reach when τ_ext/kp of some joint reaches that joint's δ (logged by the
+    observer): push 1 deflects the roll by 0.5/30 rad = 0.95° ≥ δ 0.9°, push 2 the elbow by
+    0.2/20 rad = 0.57° < δ 0.6°, push 3 the pitch by 2/40 rad = 2.9° ≥ 2.5°; pushes 1 and 2 are
+    detected."""
+    log = base_log()
+    pushes = [
+        PushSpec("l_wrist", (0, 0, 0), (0, 0, 1), onset=2.0, end=3.0),  # rows 167–249
+        PushSpec("l_wrist", (0, 0, 0), (0, 1, 0), onset=5.0, end=6.0),  # rows 417–499
+        PushSpec("l_wrist", (0, 0, 0), (1, 0, 0), onset=8.0, end=9.0),  # rows 667–749
+    ]
+    delta = np.radians([2.5, 0.9, 2.5, 0.6])
+    for i, joint in enumerate(ARM):
+        log[f"contact_observer.delta.{joint}"] = np.full(N, delta[i])
+    log["contact_observer.contact.LShoulderRoll"][200:210] = 1
+    log["contact_observer.contact.LElbowRoll"][505:507] = 1  # within 0.1 s after push 2
+    torque = np.zeros((N, 4))
+    torque[180, 1] = 0.5  # one sample is enough
+    torque[420:499, 3] = -0.2
+    torque[700, 0] = -2.0
+    kp = np.array([40.0, 30.0, 20.0, 20.0])  # N·m/rad
+    m = push_metrics(log, SETTINGS, pushes, torque, np.zeros(3), 1.0 / kp)
+    assert m["detected_share"] == pytest.approx(2 / 3)
+    assert m["reachable_pushes"] == 2.0
+    assert m["detected_of_reachable"] == 0.5
 
 
 def test_release_metrics() -> None:

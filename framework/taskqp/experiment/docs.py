@@ -41,13 +41,25 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
                 for c in exp.cases
             ]
             ratios = [f"{off / on:.1f}×" if on > 0 else "no contact" for off, on in peaks]
+            impulses = [
+                (
+                    _value(document, c.name, "observer off", "contact_impulse_Ns"),
+                    _value(document, c.name, condition, "contact_impulse_Ns"),
+                )
+                for c in exp.cases
+            ]
+            impulse_ratios = [f"{off / on:.1f}×" if on > 0 else "no contact" for off, on in impulses]
+            saturated = [_value(document, c.name, condition, "saturation_delay_ms") for c in exp.cases]
             early = sum(_value(document, c.name, condition, "detections_before_contact") for c in exp.cases)
             lines.append(
                 f"- **{condition}**: worst detection delay per target "
                 f"{', '.join('–' if math.isnan(d) else f'{d:.0f} ms' for d in delays)} (target ≤ 100 ms); "
                 f"peak force observer off ÷ {condition}: "
-                f"{', '.join(ratios)} (target ≥ 3×); "
-                f"detections before the first contact, all targets: {early:.1f} per run"
+                f"{', '.join(ratios)} (target ≥ 3×); contact impulse observer off ÷ {condition}: "
+                f"{', '.join(impulse_ratios)}; "
+                f"an actuator saturated "
+                f"{', '.join('–' if math.isnan(d) else f'{d:.0f} ms' for d in saturated)} after the first "
+                f"contact; detections before the first contact, all targets: {early:.1f} per run"
             )
     elif name == "guided_compliance":
         (case,) = [c.name for c in exp.cases]
@@ -119,12 +131,20 @@ What the metrics mean:
 - *first contact*: the first row with any contact force on the robot in truth; *detection delay*: from
   there to the first row where the observer flags any monitored joint; *detections before contact*:
   flag onsets before it (after the 0.5 s warm-up); *peak / final contact*: the summed contact force, its
-  maximum and its mean over the last 0.25 s; *impulse*: its integral (N·s).
+  maximum and its mean over the last 0.25 s; *impulse*: its integral (N·s); *contact to actuator
+  saturation*: from the first contact to the first row where a monitored joint's true actuator torque
+  reaches its effort limit (from then on the arm presses with all it has, whatever the reaction);
+  *q_d travel after detection*: the largest |q_d − q_d(detection)| of a monitored joint afterwards (a
+  stop that coasts, or an arm that backs off).
 - a *push* lasts from its scripted onset to its end; *detected* if a joint is flagged during it or within
   0.1 s after; *false / min*: flag onsets in push-free motion (no push, no contact, not within 0.5 s after
   either) per minute of it; *direction correct*: flagged joint samples during pushes whose residual's
   sign is opposite to the true external joint torque τ_ext = Jᵀf (computed from the true joint angles and
-  the push's point and direction), among joints the push loads with at least 0.1 N·m; *push impulse*: the
+  the push's point and direction), among joints the push loads with at least 0.1 N·m; *within reach*:
+  pushes that, at some sample, load a monitored joint with τ_ext ≥ kp·δ (kp: the joint's position gain in
+  `etc/sim/pepper.yaml`, δ: the threshold the observer logged), i.e. would deflect a still arm by δ:
+  the pushes a threshold on the tracking error can be expected to see; *detected within reach*: the
+  share of those detected; *push impulse*: the
   integral of the force the pressing hands really applied (a hand presses in by |F| / 400 N/m, so an arm
   that yields feels less); *displacement*: the push point's travel along the push over the push (the
   arm's own motion averages out over directions uniform on the sphere).

@@ -20,6 +20,7 @@ import numpy as np
 
 TRUTH = "interface.truth."
 NAN = math.nan
+SATURATED = 0.999  # share of the effort limit at which an actuator counts as saturated
 
 
 @dataclass(frozen=True)
@@ -84,8 +85,15 @@ def flags(log: Columns, s: Settings) -> np.ndarray | None:
     return np.stack([np.asarray(log[n]) > 0.5 for n in names], axis=1)
 
 
-def contact_metrics(log: Columns, s: Settings) -> dict[str, float]:
-    """Contact with the surroundings (e.g. the person's back): first contact, detection delay, forces."""
+def contact_metrics(log: Columns, s: Settings, effort: np.ndarray | None = None) -> dict[str, float]:
+    """Contact with the surroundings (e.g. the person's back): first contact, detection delay, forces.
+
+    ``effort``: the monitored joints' effort limits (N·m); with it, ``saturation_delay_ms`` is the time
+    from the first contact to the first row where a monitored joint's true actuator torque reaches its
+    limit: past it the arm presses with all it has, and no reaction can lower that force any more.
+    ``travel_after_detection_deg``: how far q_d still went (largest over monitored joints) after the
+    detection: a stop that is not prompt presses on with what it adds to the tracking error.
+    """
     t = np.asarray(log["t"], dtype=float)
     dt = float(t[1] - t[0])
     force = summed(log, "contact", len(t))  # N, summed over links
@@ -101,6 +109,8 @@ def contact_metrics(log: Columns, s: Settings) -> dict[str, float]:
         "peak_contact_N": float(force.max()),
         "final_contact_N": float(force[t >= t[-1] - 0.25].mean()),
         "contact_impulse_Ns": float(force.sum() * dt),
+        "saturation_delay_ms": NAN,
+        "travel_after_detection_deg": NAN,
     }
     flagged = flags(log, s)
     if flagged is not None:
@@ -114,6 +124,15 @@ def contact_metrics(log: Columns, s: Settings) -> dict[str, float]:
             later = np.flatnonzero(np.any(flagged, axis=1)[first:])
             if later.size:
                 out["detection_delay_ms"] = float(later[0] * dt * 1e3)
+                q_d = np.stack([np.asarray(log[f"q_d.{j}"], dtype=float) for j in s.monitored], axis=1)
+                detected = first + int(later[0])
+                travel = np.abs(q_d[detected:] - q_d[detected]).max()
+                out["travel_after_detection_deg"] = float(np.degrees(travel))
+        if effort is not None:
+            tau = np.stack([np.asarray(log[f"{TRUTH}tau.{j}"], dtype=float) for j in s.monitored], axis=1)
+            saturated = np.flatnonzero(np.any(np.abs(tau[first:]) >= SATURATED * effort, axis=1))
+            if saturated.size:
+                out["saturation_delay_ms"] = float(saturated[0] * dt * 1e3)
     return out
 
 
@@ -123,12 +142,18 @@ def push_metrics(
     pushes: Sequence[PushSpec],
     torque: np.ndarray | None = None,
     displacement: np.ndarray | None = None,
+    deflection_per_torque: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Pushes (applied forces): share detected, delay, false detections per minute of push-free motion,
     direction correctness, impulse, displacement.
 
     ``torque``: (samples, monitored joints) true external joint torque τ_ext = Jᵀf (N·m) from truth;
-    ``displacement``: per push, m of the push point along the push over the push (see ``kinematics``).
+    ``displacement``: per push, m of the push point along the push over the push (see ``kinematics``);
+    ``deflection_per_torque``: per monitored joint, rad per N·m of the position loop at rest (1/kp). With
+    it and the thresholds the observer logged (``<observer>.delta.<joint>``, rad), a push is *within
+    reach* when, at some sample, τ_ext / kp of a joint is at least its δ: what the push would deflect
+    a still arm by. ``reachable_pushes`` counts them, ``detected_of_reachable`` is the share of those
+    detected; a push out of reach can still be detected through the arm's dynamics, or not at all.
     """
     t = np.asarray(log["t"], dtype=float)
     dt = float(t[1] - t[0])
@@ -155,11 +180,8 @@ def push_metrics(
         out.update(false_per_min=NAN, direction_correct=NAN)
         return out
     anyflag: np.ndarray = np.any(flagged, axis=1)
-    delays = []
-    for start, stop in spans:
-        hits = np.flatnonzero(anyflag[start : min(len(t), stop + late)])
-        if hits.size:
-            delays.append(hits[0] * dt * 1e3)
+    first_hits = [np.flatnonzero(anyflag[a : min(len(t), b + late)])[:1] for a, b in spans]
+    delays = [float(h[0]) * dt * 1e3 for h in first_hits if h.size]
     out["detected_share"] = len(delays) / len(spans) if spans else NAN
     out["detection_delay_ms"] = float(np.median(delays)) if delays else NAN
     rising = np.flatnonzero(anyflag & ~np.concatenate([[False], anyflag[:-1]]))
@@ -176,6 +198,15 @@ def push_metrics(
         out["direction_correct"] = float(correct[scored].mean()) if scored.any() else NAN
     else:
         out["direction_correct"] = NAN
+    out["reachable_pushes"] = out["detected_of_reachable"] = NAN
+    delta_columns = [f"{s.observer}.delta.{j}" for j in s.monitored]
+    if torque is not None and deflection_per_torque is not None and all(c in log for c in delta_columns):
+        delta = np.stack([np.asarray(log[c], dtype=float) for c in delta_columns], axis=1)
+        reach = np.abs(torque) * deflection_per_torque >= delta
+        reachable = [np.any(reach[a:b]) for a, b in spans]
+        out["reachable_pushes"] = float(sum(reachable))
+        chosen = [h.size > 0 for h, r in zip(first_hits, reachable, strict=True) if r]
+        out["detected_of_reachable"] = float(np.mean(chosen)) if chosen else NAN
     return out
 
 

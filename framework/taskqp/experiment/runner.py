@@ -23,7 +23,12 @@ from taskqp.experiment.metrics import PushSpec, Settings, contact_metrics, push_
 from taskqp.sim.scenario import Scenario
 from taskqp.zenoh_config import free_loopback_port
 
-POOLED = {"detected_share": "pushes", "false_per_min": "free_minutes"}  # weights when pooling seeds
+# Weights when pooling seeds: a rate's events over its exposure.
+POOLED = {
+    "detected_share": "pushes",
+    "false_per_min": "free_minutes",
+    "detected_of_reachable": "reachable_pushes",
+}
 
 
 class Interrupted(TaskqpError):
@@ -109,10 +114,14 @@ def read_log(path: Path) -> dict[str, np.ndarray]:
 def measure(exp: ExperimentConfig, log: dict[str, np.ndarray], scenario: Scenario) -> dict[str, float]:
     """Every metric of one run (NaN where it does not apply)."""
     from taskqp.experiment.kinematics import push_kinematics, robot_model
+    from taskqp.sim.cli import default_sim_config
+    from taskqp.sim.config import SimConfig
 
     m = exp.metrics
     settings = Settings(exp.monitored, exp.observer, m.warmup, m.late, m.settle, m.torque_floor)
-    metrics = contact_metrics(log, settings)
+    robot = robot_model(exp.controller["robot"])
+    effort = np.array([robot.limits.effort[robot.joint_index(j)] for j in exp.monitored])
+    metrics = contact_metrics(log, settings, effort)
     metrics.update(release_metrics(log, exp.monitored))
     pushes = [
         PushSpec(
@@ -125,8 +134,10 @@ def measure(exp: ExperimentConfig, log: dict[str, np.ndarray], scenario: Scenari
         for touch in sorted(scenario.touches, key=lambda touch: touch.onset)
     ]
     if pushes:
-        torque, travel = push_kinematics(robot_model(exp.controller["robot"]), log, pushes, exp.monitored)
-        metrics.update(push_metrics(log, settings, pushes, torque, travel))
+        torque, travel = push_kinematics(robot, log, pushes, exp.monitored)
+        sim = SimConfig.load(default_sim_config(exp.controller["robot"]))
+        compliance = np.array([1.0 / sim.actuators.for_joint(j).kp for j in exp.monitored])  # rad/(N·m)
+        metrics.update(push_metrics(log, settings, pushes, torque, travel, compliance))
     return metrics
 
 

@@ -192,4 +192,5 @@ class ContactObserver(Plugin):
             out[f"eps.{j}"] = float(self.eps[i])
             out[f"eps_exp.{j}"] = float(self.eps_expected[i])
             out[f"contact.{j}"] = float(self.contact[i])
+            out[f"delta.{j}"] = self.delta  # rad: the threshold the flag used, for the log's readers
         return out

@@ -57,6 +57,8 @@ conditions:
 table:
   - pushes
   - detected_share
+  - reachable_pushes
+  - detected_of_reachable
   - detection_delay_ms
   - false_per_min
   - direction_correct

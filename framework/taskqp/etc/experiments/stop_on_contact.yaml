@@ -4,7 +4,7 @@
 # lower or higher); conditions: no observer (the arm keeps pushing) and each observer with the
 # compliance law at K_c = K_v = 0 (stop on contact), held until the end (dwell: null): the paper's
 # learned observer (XGBoost, shipped: `models: pepper`), the beyond-paper linear+xgboost, and the raw
-# threshold (ε_exp = 0) as the baseline.
+# threshold (ε_exp = 0) as the baseline; and the learned observer with Table I's gains (the arm yields).
 description: stop on contact with a person's back, at several shoulder pitch targets
 duration: 5.0  # s
 scenario: ../scenarios/person_back.yaml
@@ -60,6 +60,10 @@ conditions:
           LShoulderRoll: {K_c: 0, K_v: 0}
           LElbowYaw: {K_c: 0, K_v: 0}
           LElbowRoll: {K_c: 0, K_v: 0}
+  - name: learned, yield (Table I)
+    plugins:
+      - {type: contact_observer, models: pepper}
+      - {type: compliance, dwell: null}  # the paper's Table I gains: the arm backs off the back
   - name: raw threshold
     plugins:
       - {type: contact_observer, kind: raw}
@@ -73,6 +77,8 @@ conditions:
 table:
   - first_contact_s
   - detection_delay_ms
+  - saturation_delay_ms
+  - travel_after_detection_deg
   - detections_before_contact
   - peak_contact_N
   - final_contact_N
