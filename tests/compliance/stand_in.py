@@ -24,7 +24,7 @@ class _Publisher(Plugin):
         self.indices = np.array([controller.robot.joint_index(j) for j in joints], dtype=int)
         store = controller.datastore
         store.make(f"{self.name}.joints", tuple(joints))
-        store.make(f"{self.name}.delta", float(delta))
+        store.make(f"{self.name}.delta", np.full(len(joints), delta))  # rad, per joint
         self.r = store.make(f"{self.name}.residual", np.zeros(len(joints)))
         self.flags = store.make(f"{self.name}.contact", np.zeros(len(joints), dtype=bool))
         self.delta = delta

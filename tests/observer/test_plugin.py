@@ -63,7 +63,7 @@ def test_observer_in_the_loop_publishes_what_the_models_say(trained: Path, tmp_p
         robot.wait(10)
     store = ctrl.datastore
     assert store.get("contact_observer.joints", tuple) == JOINTS
-    assert store.get("contact_observer.delta", float) == pytest.approx(np.radians(2.5))
+    assert np.all(store.get("contact_observer.delta", np.ndarray) == np.radians(2.5))
     assert store.get("contact_observer.contact", np.ndarray).dtype == bool
     log = pq.read_table(tmp_path / "log.parquet")
     card, fitted = models.load(trained)
@@ -115,6 +115,38 @@ def test_raw_kind_needs_no_models_and_filters_with_a_median() -> None:
         assert np.array_equal(res[k], np.median(eps[k - 4 : k + 1], axis=0))
         assert np.array_equal(flags[k], np.abs(res[k]) >= np.radians(2.5))
     assert np.ptp(np.array(eps)) > 0  # the posture moved: ε is not trivially zero
+
+
+ARM = ("LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll")
+
+
+def test_thresholds_per_joint_flag_each_joint_at_its_own() -> None:
+    """delta_deg per joint: each joint is flagged against its own δ, and logs it."""
+    per_joint = dict(zip(ARM, (0.05, 40.0, 40.0, 0.07), strict=True))  # deg
+    ctrl = Controller(_config({"kind": "raw", "joints": list(ARM), "delta_deg": per_joint}))
+    ctrl.start()
+    store = ctrl.datastore
+    delta = np.radians(list(per_joint.values()))
+    seen = np.zeros(len(ARM), dtype=bool)
+    for _ in range(120):
+        ctrl.step()
+        residual = store.get("contact_observer.residual", np.ndarray)
+        flags = store.get("contact_observer.contact", np.ndarray)
+        assert np.array_equal(flags, np.abs(residual) >= delta)
+        seen |= flags
+    logged = ctrl.plugins[-1].log_values()
+    ctrl.stop()
+    assert [logged[f"delta.{j}"] for j in ARM] == pytest.approx(delta)
+    assert seen.tolist() == [True, False, False, True]  # the moved joints cross 0.05–0.07°, none 40°
+
+
+def test_thresholds_per_joint_must_name_the_monitored_joints() -> None:
+    joints = list(ARM)
+    message = _refused({"kind": "raw", "joints": joints, "delta_deg": {j: 2.0 for j in joints[:3]}})
+    assert "delta_deg" in message and "no threshold for ['LElbowRoll']" in message
+    thresholds = {**{j: 2.0 for j in joints}, "HeadYaw": 1.0}
+    message = _refused({"kind": "raw", "joints": joints, "delta_deg": thresholds})
+    assert "delta_deg" in message and "not monitored: ['HeadYaw']" in message
 
 
 def _refused(plugin: dict[str, Any]) -> str:

@@ -98,7 +98,6 @@ class ExperimentConfig(_Strict):
     pushes: PushSchedule | None = None
     monitored: list[str] = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]
     observer: str = "contact_observer"  # name of the observer plugin: its log columns' prefix
-    delta_deg: Positive = 2.5  # the band drawn around r in the figures
     figure_joint: str = "LShoulderRoll"
     cases: list[Variant] = [Variant(name="run")]
     conditions: list[Variant] = Field(min_length=1)

@@ -27,7 +27,7 @@ def run_and_report(exp: ExperimentConfig, seeds: int, out: Path, record: str | N
             if r["seed"] == 0 and r["case"] == case.name
         }
         title = f"{exp.source.stem if exp.source else 'experiment'}: {case.name} (seed 0)"
-        comparison(logs, exp.figure_joint, exp.delta_deg, exp.observer, out / f"{slug(case.name)}.png", title)
+        comparison(logs, exp.figure_joint, exp.observer, out / f"{slug(case.name)}.png", title)
     return document
 
 

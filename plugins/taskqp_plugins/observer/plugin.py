@@ -31,6 +31,7 @@ from taskqp_plugins.observer.models import Kind
 from taskqp_plugins.observer.predict import JointModels
 
 PAPER_JOINTS = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]
+Degrees = Annotated[float, Field(gt=0)]
 KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta")
 
 
@@ -39,7 +40,8 @@ class ContactObserverConfig(PluginConfig):
     models: str | None = None  # a directory written by `taskqp observer train`, or a shipped set: pepper
     joints: list[str] | None = None  # monitored joints (default: the card's; raw: the paper's four)
     features: dict[str, list[str]] | None = None  # expected features per joint: the card must match
-    delta_deg: Annotated[float, Field(gt=0)] = 2.5  # deg, contact threshold |r| ≥ δ
+    # deg, contact threshold |r| ≥ δ: one for every joint, or one per monitored joint
+    delta_deg: Degrees | dict[str, Degrees] = 2.5
     median_window: Annotated[int, Field(ge=1, le=500)] = 1  # samples; 1 = no filter
     latency_cycles: Annotated[int, Field(ge=0)] | None = None  # default: the card's; raw: 1
 
@@ -67,7 +69,7 @@ class ContactObserver(Plugin):
         )
         self._arm = np.array([robot.joint_index(j, loc=("models",)) for j in arm], int)
         n = len(self.joints)
-        self.delta = float(np.radians(config.delta_deg))
+        self.delta = np.radians(self._thresholds(config.delta_deg))  # rad, per monitored joint
         # Ring buffers over the last `offset` commands: q_d and ε_exp of the command each reading answers.
         self._qd_hist = np.zeros((self.offset, n))
         self._exp_hist = np.zeros((self.offset, n))
@@ -153,6 +155,17 @@ class ContactObserver(Plugin):
         self.compiled.predict_row(np.zeros(len(union)))  # compile (or load the cache) now, not in the loop
         return joints, card.latency_cycles, list(card.arm_joints)
 
+    def _thresholds(self, delta_deg: float | dict[str, float]) -> np.ndarray:
+        if not isinstance(delta_deg, dict):
+            return np.full(len(self.joints), delta_deg)
+        unknown = sorted(set(delta_deg) - set(self.joints))
+        if unknown:
+            raise ConfigError(f"not monitored: {unknown} (monitored: {self.joints})", loc=("delta_deg",))
+        missing = [j for j in self.joints if j not in delta_deg]
+        if missing:
+            raise ConfigError(f"no threshold for {missing}", loc=("delta_deg",))
+        return np.array([delta_deg[j] for j in self.joints])
+
     def reset(self, ctrl: Controller) -> None:
         self._count = 0
         if self.builder is not None:
@@ -192,5 +205,5 @@ class ContactObserver(Plugin):
             out[f"eps.{j}"] = float(self.eps[i])
             out[f"eps_exp.{j}"] = float(self.eps_expected[i])
             out[f"contact.{j}"] = float(self.contact[i])
-            out[f"delta.{j}"] = self.delta  # rad: the threshold the flag used, for the log's readers
+            out[f"delta.{j}"] = float(self.delta[i])  # rad: the threshold the flag used, for readers
         return out
