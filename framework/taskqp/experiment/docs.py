@@ -81,6 +81,28 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
                 f"{100 * _value(document, case, condition, 'direction_correct'):.1f} % (target ≥ 95 %); "
                 f"push impulse stiff arm ÷ {condition}: {ratio:.2f}× (target ≥ 2×)"
             )
+    elif name == "release_transition":
+        (case,) = [c.name for c in exp.cases]
+        abrupt = next((c.name for c in exp.conditions if "abrupt" in c.name), None)
+        for condition in with_observer:
+            if condition == abrupt or abrupt is None:
+                continue
+            figures = [
+                (label, _value(document, case, abrupt, key), _value(document, case, condition, key))
+                for key, label in (
+                    ("release_jump", "peak Δq̈_d per step"),
+                    ("release_qddot_peak", "peak |q̈_d|"),
+                    ("release_qdot_peak", "peak |q̇_d|"),
+                )
+            ]
+            lines.append(
+                f"- **{condition}** against **{abrupt}** at release: "
+                + "; ".join(
+                    f"{label} {on:.2f} vs {off:.2f} (abrupt ÷ this: {off / on:.1f}×)" if on > 0 else label
+                    for label, off, on in figures
+                )
+                + " (the issue: the transition removes the release jumps)"
+            )
     return lines
 
 
