@@ -48,6 +48,9 @@ def test_contact_metrics() -> None:
     assert m["peak_contact_N"] == 10.0
     assert m["final_contact_N"] == 4.0
     assert m["contact_impulse_Ns"] == pytest.approx((10.0 + 699 * 4.0) * DT)  # 33.672 N·s
+    assert m["peak_delay_ms"] == 0.0  # the impact
+    force[800] = 12.0
+    assert contact_metrics(log, SETTINGS)["peak_delay_ms"] == pytest.approx(500 * 12.0)
 
 
 def test_saturation_and_travel_after_detection() -> None:

@@ -14,6 +14,7 @@ COLUMNS: dict[str, tuple[str, str, float]] = {
     "first_contact_s": ("first contact [s]", ".2f", 1.0),
     "detection_delay_ms": ("detection delay [ms]", ".0f", 1.0),
     "detection_delay_ms.max": ("worst delay [ms]", ".0f", 1.0),
+    "peak_delay_ms": ("contact to peak force [ms]", ".0f", 1.0),
     "saturation_delay_ms": ("contact to actuator saturation [ms]", ".0f", 1.0),
     "travel_after_detection_deg": ("q_d travel after detection [°]", ".1f", 1.0),
     "detections_before_contact": ("detections before contact", ".1f", 1.0),

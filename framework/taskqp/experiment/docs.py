@@ -26,6 +26,10 @@ def _value(document: dict[str, Any], case: str, condition: str, key: str) -> flo
     return math.nan if value is None else float(value)
 
 
+def _ms(values: list[float]) -> str:
+    return ", ".join("–" if math.isnan(d) else f"{d:.0f} ms" for d in values)
+
+
 def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[str]:
     """The issue's 'done when' figures for every condition with an observer, from the aggregates."""
     lines = []
@@ -49,7 +53,8 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
                 for c in exp.cases
             ]
             impulse_ratios = [f"{off / on:.1f}×" if on > 0 else "no contact" for off, on in impulses]
-            saturated = [_value(document, c.name, condition, "saturation_delay_ms") for c in exp.cases]
+            saturated = _ms([_value(document, c.name, condition, "saturation_delay_ms") for c in exp.cases])
+            peak_at = _ms([_value(document, c.name, condition, "peak_delay_ms") for c in exp.cases])
             early = sum(_value(document, c.name, condition, "detections_before_contact") for c in exp.cases)
             lines.append(
                 f"- **{condition}**: worst detection delay per target "
@@ -57,8 +62,7 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
                 f"peak force observer off ÷ {condition}: "
                 f"{', '.join(ratios)} (target ≥ 3×); contact impulse observer off ÷ {condition}: "
                 f"{', '.join(impulse_ratios)}; "
-                f"an actuator saturated "
-                f"{', '.join('–' if math.isnan(d) else f'{d:.0f} ms' for d in saturated)} after the first "
+                f"the peak came {peak_at} and an actuator saturated {saturated} after the first "
                 f"contact; detections before the first contact, all targets: {early:.1f} per run"
             )
     elif name == "guided_compliance":
@@ -156,6 +160,7 @@ What the metrics mean:
   maximum and its mean over the last 0.25 s; *impulse*: its integral (N·s); *contact to actuator
   saturation*: from the first contact to the first row where a monitored joint's true actuator torque
   reaches its effort limit (from then on the arm presses with all it has, whatever the reaction);
+  *contact to peak force*: from the first contact to the peak (0: the impact itself);
   *q_d travel after detection*: the largest |q_d − q_d(detection)| of a monitored joint afterwards (a
   stop that coasts, or an arm that backs off).
 - a *push* lasts from its scripted onset to its end; *detected* if a joint is flagged during it or within

@@ -91,7 +91,8 @@ def contact_metrics(log: Columns, s: Settings, effort: np.ndarray | None = None)
     ``effort``: the monitored joints' effort limits (N·m); with it, ``saturation_delay_ms`` is the time
     from the first contact to the first row where a monitored joint's true actuator torque reaches its
     limit: past it the arm presses with all it has, and no reaction can lower that force any more.
-    ``travel_after_detection_deg``: how far q_d still went (largest over monitored joints) after the
+    ``peak_delay_ms``: from the first contact to the peak force. ``travel_after_detection_deg``: how
+    far q_d still went (largest over monitored joints) after the
     detection: a stop that is not prompt presses on with what it adds to the tracking error.
     """
     t = np.asarray(log["t"], dtype=float)
@@ -109,6 +110,7 @@ def contact_metrics(log: Columns, s: Settings, effort: np.ndarray | None = None)
         "peak_contact_N": float(force.max()),
         "final_contact_N": float(force[t >= t[-1] - 0.25].mean()),
         "contact_impulse_Ns": float(force.sum() * dt),
+        "peak_delay_ms": NAN,
         "saturation_delay_ms": NAN,
         "travel_after_detection_deg": NAN,
     }
@@ -120,6 +122,7 @@ def contact_metrics(log: Columns, s: Settings, effort: np.ndarray | None = None)
     if touching.any():
         first = int(np.argmax(touching))
         out["first_contact_s"] = float(t[first])
+        out["peak_delay_ms"] = float((int(np.argmax(force)) - first) * dt * 1e3)
         if flagged is not None:
             later = np.flatnonzero(np.any(flagged, axis=1)[first:])
             if later.size:

@@ -77,6 +77,7 @@ conditions:
 table:
   - first_contact_s
   - detection_delay_ms
+  - peak_delay_ms
   - saturation_delay_ms
   - travel_after_detection_deg
   - detections_before_contact
