@@ -13,6 +13,7 @@ import pytest
 
 from taskqp_plugins.observer.dataset import read_dataset
 from taskqp_plugins.observer.features import (
+    EMA_TAU,
     FLIP_CAP,
     HISTORY_KINDS,
     INSTANT_KINDS,
@@ -64,9 +65,22 @@ def test_history_kinds_on_a_known_sequence() -> None:
     # no flip seen before cycle 5: capped; then 0, dt, 2 dt, ...
     np.testing.assert_allclose(col["t_since_tau_flip"][:5], FLIP_CAP)
     np.testing.assert_allclose(col["t_since_tau_flip"][5:], DT * np.arange(7), atol=1e-12)
-    # travel since the velocity reversal at cycle 3 (q_d there: 0.2)
+    # impulse of τ_d since its flip: Σ τ_d dt from the first cycle, then from the flip at cycle 5
+    np.testing.assert_allclose(col["tau_impulse"][:5], DT * np.arange(1, 6), atol=1e-15)
+    np.testing.assert_allclose(col["tau_impulse"][5:], -DT * np.arange(1, 8), atol=1e-15)
+    # travel since the velocity reversal at cycle 3 (q_d there: 0.2): unsigned and signed
     np.testing.assert_allclose(col["travel_since_reversal"][:3], q_d[:3], atol=1e-12)
     np.testing.assert_allclose(col["travel_since_reversal"][3:], np.abs(np.array(q_d[3:]) - 0.2), atol=1e-12)
+    np.testing.assert_allclose(col["move_since_reversal"][:3], q_d[:3], atol=1e-12)
+    np.testing.assert_allclose(col["move_since_reversal"][3:], np.array(q_d[3:]) - 0.2, atol=1e-12)
+    assert np.all(col["move_since_reversal"][4:] < 0)  # moving down since the reversal
+    # τ_d low-passed with time constant EMA_TAU, starting at the first value
+    alpha = 1 - np.exp(-DT / EMA_TAU)
+    ema, expected_ema = 1.0, []
+    for x in tau:
+        ema += alpha * (x - ema)
+        expected_ema.append(ema)
+    np.testing.assert_allclose(col["tau_d_ema"], expected_ema, atol=1e-15)
     # eps_lag: q_d two cycles back minus this cycle's reading; 0 until then
     q_meas = [r[4] for r in rows]
     np.testing.assert_array_equal(col["eps_lag"][:2], 0.0)
@@ -117,7 +131,9 @@ def test_live_features_equal_feature_matrix_on_the_stored_data(live_dataset: Pat
     table, manifest = read_dataset(live_dataset)
     names = [c.removeprefix("feature.") for c in table.column_names if c.startswith("feature.")]
     kinds = {n.rpartition(".")[2] for n in names}
-    assert {"eps_lag", "tau_d_lag4", "travel_since_reversal"} <= kinds and set(INSTANT_KINDS) <= kinds
+    lags = {f"{base}_lag{n}" for base in ("tau_d", "qdot_d") for n in (2, 4, 8)}
+    assert set(HISTORY_KINDS) - lags <= kinds  # every other history kind, and one lag
+    assert set(INSTANT_KINDS) <= kinds
     episode = np.asarray(table["episode"])
     first = episode == episode[0]  # the live builder cannot know of a later drop: the first episode
     assert first.sum() > 300
@@ -142,3 +158,28 @@ def test_each_kind_alone_equals_its_column_among_all() -> None:
     for i, name in enumerate(every):
         alone = _push_all(FeatureBuilder([name], ARM, DT, measurement_offset=2), rows)
         np.testing.assert_array_equal(alone[:, 0], full[:, i], err_msg=name)
+
+
+def test_push_cycle_by_cycle_equals_feature_matrix_over_episodes() -> None:
+    """The runtime's one push per cycle and the dataset's whole-table call give the same bits."""
+    rng = np.random.default_rng(3)
+    n = 300
+    episode = np.repeat([0, 1, 2], [120, 30, 150])
+    frame: dict[str, np.ndarray] = {"episode": episode}
+    for kind in ("q_d", "qdot_d", "qddot_d", "tau_d", "q"):
+        for j in ARM:
+            frame[f"{kind}.{j}"] = np.cumsum(rng.normal(size=n)) * 0.01  # signs flip now and then
+    names = candidate_names(ARM, (*INSTANT_KINDS, *HISTORY_KINDS))
+    table = feature_matrix(frame, names, ARM, DT, measurement_offset=2)
+    builder = FeatureBuilder(names, ARM, DT, measurement_offset=2)
+    rows = []
+    for r in range(n):
+        if r == 0 or episode[r] != episode[r - 1]:
+            builder.reset()
+        v = [np.array([frame[f"{k}.{j}"][r] for j in ARM]) for k in ("q_d", "qdot_d", "qddot_d", "tau_d")]
+        first = int(np.flatnonzero(episode == episode[r])[0])
+        measured = (
+            np.array([frame[f"q.{j}"][r - 2] for j in ARM]) if r - 2 >= first else v[0]
+        )  # the encoders of cycle r: the reading stored with row r − offset
+        rows.append(builder.push(*v, measured))
+    np.testing.assert_array_equal(np.array(rows), table)

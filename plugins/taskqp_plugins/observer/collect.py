@@ -406,7 +406,10 @@ class Worker:
                     "tau_d_lag4",
                     "tau_sign_mean",
                     "t_since_tau_flip",
+                    "tau_impulse",
                     "travel_since_reversal",
+                    "move_since_reversal",
+                    "tau_d_ema",
                     "eps_lag",
                 ),
             )

@@ -3,19 +3,26 @@
 A feature is named ``"J.kind"``: arm joint ``J`` and one of :data:`KINDS`. The paper's candidates
 (Sec. III-B) are the desired velocity, acceleration and torque of every arm joint; the history kinds
 tell what instantaneous features cannot: which side of the backlash gap the gear sits on (recent sign
-of τ_d, time since it flipped, travel since the last velocity reversal) and lagged desired values.
+of τ_d, time and impulse since it flipped, travel since the last velocity reversal) and lagged desired
+values.
 
 Alignment (docs/observer.md): the controller's answer to state k is used by the robot during cycle
 k + L (L = ``latency_cycles`` from the robot's ``info``), so the first encoder reading that shows it is
 the one of state k + L + 1 (:func:`measurement_offset`). ε[k] = q_d[k] − encoder[k + L + 1]; at step k the
 newest known ε is ``eps_lag`` = q_d[k − L − 1] − encoder[k].
+
+Every kind is computed by one compiled kernel (:func:`_advance`), fed one cycle at a time by the runtime
+plugin (:meth:`FeatureBuilder.push`) and a whole dataset at a time by :func:`feature_matrix`: the same
+code, so the two agree bit for bit, and a dataset's features cost a few ms per 10,000 rows.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numba
 import numpy as np
 
 INSTANT_KINDS = ("qdot_d", "qddot_d", "tau_d")  # the paper's candidates
@@ -24,12 +31,17 @@ HISTORY_KINDS = (
     *(f"{base}_lag{n}" for base in ("tau_d", "qdot_d") for n in LAGS),
     "tau_sign_mean",  # mean sign of τ_d over the last 100 ms
     "t_since_tau_flip",  # s since τ_d last changed sign, capped at FLIP_CAP
+    "tau_impulse",  # N·m·s, ∫ τ_d dt since τ_d last changed sign: how far the gear has crossed the gap
     "travel_since_reversal",  # rad of q_d since q̇_d last changed sign
+    "move_since_reversal",  # rad, signed q_d − q_d at the last reversal: the side the gear was last driven to
+    "tau_d_ema",  # N·m, τ_d through a first-order low-pass of EMA_TAU: the demand sustained (saturation)
     "eps_lag",  # rad, the newest measured ε (causal: q_d[k − L − 1] − encoder[k])
 )
 KINDS = (*INSTANT_KINDS, *HISTORY_KINDS)
 SIGN_WINDOW = 0.1  # s, tau_sign_mean
 FLIP_CAP = 1.0  # s: longer since a flip carries no more information, and keeps the feature bounded
+EMA_TAU = 0.25  # s, time constant of tau_d_ema
+_K = {kind: i for i, kind in enumerate(KINDS)}  # row of each kind in the kernel's (kinds, joints) table
 
 
 def measurement_offset(latency_cycles: int) -> int:
@@ -54,12 +66,89 @@ def parse_name(name: str, arm_joints: Sequence[str]) -> tuple[str, str]:
     return joint, kind
 
 
+@numba.njit(cache=True, nogil=True)
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _advance(start, q_d, qdot_d, qddot_d, tau_d, q_meas, lags, window, offset, dt, alpha, buf, state, out):
+    """Feature tables of consecutive cycles (rows of the inputs, arm-joint columns), into ``out``
+    (rows, kinds, joints). ``start[r]`` begins a new run at row r; ``state[0, 0]`` carries the cycle
+    count of the current run between calls. ``buf`` (4, depth, joints): ring buffers of τ_d, q̇_d, q_d
+    and sign(τ_d), row c mod depth holding cycle c; ``state`` rows: count, Σ sign(τ_d) over the
+    window, last nonzero sign of τ_d, last nonzero sign of q̇_d, s since the τ_d flip, impulse since
+    it, q_d at the last reversal, the low-passed τ_d (gain ``alpha`` per cycle). History before a
+    run's first cycle equals that cycle (at rest)."""
+    depth, n = buf.shape[1], buf.shape[2]
+    c = int(state[0, 0])
+    for r in range(q_d.shape[0]):
+        if start[r]:
+            c = 0
+        now = c % depth
+        if c == 0:
+            for j in range(n):
+                s = _sign(tau_d[r, j])
+                for d in range(depth):
+                    buf[0, d, j] = tau_d[r, j]
+                    buf[1, d, j] = qdot_d[r, j]
+                    buf[2, d, j] = q_d[r, j]
+                    buf[3, d, j] = s
+                state[1, j] = 0.0
+                state[2, j] = s
+                state[3, j] = _sign(qdot_d[r, j])
+                state[4, j] = FLIP_CAP
+                state[5, j] = 0.0
+                state[6, j] = q_d[r, j]
+                state[7, j] = tau_d[r, j]
+        o = out[r]
+        for j in range(n):
+            buf[0, now, j] = tau_d[r, j]
+            buf[1, now, j] = qdot_d[r, j]
+            buf[2, now, j] = q_d[r, j]
+            o[0, j] = qdot_d[r, j]
+            o[1, j] = qddot_d[r, j]
+            o[2, j] = tau_d[r, j]
+            for i in range(lags.shape[0]):
+                back = (c - min(lags[i], c)) % depth
+                o[3 + i, j] = buf[0, back, j]
+                o[3 + lags.shape[0] + i, j] = buf[1, back, j]
+            k = 3 + 2 * lags.shape[0]  # tau_sign_mean, then the kinds after it in KINDS order
+            s = _sign(tau_d[r, j])
+            if c >= window:  # the sign leaving the window
+                state[1, j] -= buf[3, (c - window) % depth, j]
+            buf[3, now, j] = s
+            state[1, j] += s
+            o[k, j] = state[1, j] / min(c + 1, window)
+            state[4, j] = min(state[4, j] + dt, FLIP_CAP)
+            state[5, j] += tau_d[r, j] * dt
+            if s * state[2, j] < 0.0:
+                state[4, j] = 0.0
+                state[5, j] = tau_d[r, j] * dt
+            if s != 0.0:
+                state[2, j] = s
+            o[k + 1, j] = state[4, j]
+            o[k + 2, j] = state[5, j]
+            v = _sign(qdot_d[r, j])
+            if v * state[3, j] < 0.0:
+                state[6, j] = q_d[r, j]
+            if v != 0.0:
+                state[3, j] = v
+            o[k + 3, j] = abs(q_d[r, j] - state[6, j])
+            o[k + 4, j] = q_d[r, j] - state[6, j]
+            state[7, j] += alpha * (tau_d[r, j] - state[7, j])
+            o[k + 5, j] = state[7, j]
+            o[k + 6, j] = buf[2, (c - offset) % depth, j] - q_meas[r, j] if c >= offset else 0.0
+        c += 1
+    state[0, 0] = c
+
+
 class FeatureBuilder:
     """Feature rows of one contiguous run, one :meth:`push` per control cycle.
 
     ``push`` takes arm-joint-ordered vectors of what the controller has at that cycle and returns the
     row in ``names`` order. History before the first push is taken equal to the first values (a robot
-    at rest), so a row exists from the first cycle on. Only the history the names need is kept.
+    at rest), so a row exists from the first cycle on.
     """
 
     def __init__(
@@ -75,42 +164,42 @@ class FeatureBuilder:
         self.dt = dt
         n = len(self.arm_joints)
         parsed = [parse_name(name, self.arm_joints) for name in self.names]
-        kinds = sorted({kind for _, kind in parsed}, key=KINDS.index)
-        if "eps_lag" in kinds and measurement_offset is None:
+        self.needs_q = any(kind == "eps_lag" for _, kind in parsed)
+        if self.needs_q and measurement_offset is None:
             raise ValueError("feature eps_lag needs measurement_offset (the robot's latency_cycles + 1)")
         self.measurement_offset = measurement_offset or 0
-        self.needs_q = "eps_lag" in kinds
-        slot = {kind: i for i, kind in enumerate(kinds)}
-        # Row = table.ravel()[_take], the table being (kinds, joints).
-        self._take = np.array([slot[k] * n + self.arm_joints.index(j) for j, k in parsed], dtype=int)
-        self._table = np.zeros((len(kinds), n))
-        self._rows = {kind: self._table[i] for kind, i in slot.items()}  # views
-        self._lags = [
-            (kind, kind.startswith("tau"), int(kind.rpartition("_lag")[2]))
-            for kind in kinds
-            if "_lag" in kind and kind != "eps_lag"
-        ]
+        # Row = table.ravel()[take], the table being (kinds, joints).
+        self.take = np.array([_K[k] * n + self.arm_joints.index(j) for j, k in parsed], dtype=np.int64)
         self._window = max(1, round(SIGN_WINDOW / dt))
-        self._depth = max(max(LAGS), self._window, self.measurement_offset) + 1  # cycles of history kept
-        self._kinds = set(kinds)
-        self.reset()
+        depth = max(max(LAGS), self._window, self.measurement_offset) + 1  # cycles of history kept
+        self._buf = np.zeros((4, depth, n))
+        self._state = np.zeros((8, n))
+        self._alpha = 1.0 - math.exp(-dt / EMA_TAU)
+        self._table = np.zeros((1, len(KINDS), n))
+        self._no_start = np.zeros(1, dtype=np.bool_)
+        self._lags = np.asarray(LAGS, dtype=np.int64)
 
     def reset(self) -> None:
         """Start a new contiguous run (the history is forgotten)."""
-        self._count = 0
+        self._state[0, 0] = 0
 
-    def _start(self, q_d: np.ndarray, qdot_d: np.ndarray, tau_d: np.ndarray) -> None:
-        depth = self._depth
-        self._tau = np.tile(tau_d, (depth, 1))  # ring buffers: row c mod depth holds cycle c
-        self._qdot = np.tile(qdot_d, (depth, 1))
-        self._q_d = np.tile(q_d, (depth, 1))
-        sign = np.sign(tau_d)
-        self._tau_sign = np.tile(sign, (depth, 1))
-        self._sign_sum = np.zeros_like(sign)  # Σ sign(τ_d) over the window, kept as a running sum
-        self._last_tau_sign = sign.copy()
-        self._last_qdot_sign = np.sign(qdot_d)
-        self._since_flip = np.full(len(tau_d), FLIP_CAP)
-        self._reversal_q = q_d.copy()
+    def run(
+        self,
+        start: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+        tau_d: np.ndarray,
+        q_measured: np.ndarray,
+    ) -> np.ndarray:
+        """Feature tables (rows, kinds, joints) of consecutive cycles, continuing this builder's run;
+        ``start`` (bool per row) begins a new run at that row."""
+        out = np.empty((len(start), len(KINDS), len(self.arm_joints)))
+        _advance(
+            start, q_d, qdot_d, qddot_d, tau_d, q_measured, self._lags, self._window,
+            self.measurement_offset, self.dt, self._alpha, self._buf, self._state, out,
+        )  # fmt: skip
+        return out
 
     def push(
         self,
@@ -122,58 +211,20 @@ class FeatureBuilder:
     ) -> np.ndarray:
         """The feature row (float64, ``names`` order) of this cycle; ``q_measured`` (the encoders
         read at this cycle, rad) is needed for ``eps_lag`` only."""
-        count = self._count
-        if count == 0:
-            self._start(q_d, qdot_d, tau_d)
-        depth, kinds, rows = self._depth, self._kinds, self._rows
-        now = count % depth
-        self._tau[now] = tau_d
-        self._qdot[now] = qdot_d
-        self._q_d[now] = q_d
-        if "qdot_d" in kinds:
-            rows["qdot_d"][:] = qdot_d
-        if "qddot_d" in kinds:
-            rows["qddot_d"][:] = qddot_d
-        if "tau_d" in kinds:
-            rows["tau_d"][:] = tau_d
-        for kind, of_tau, lag in self._lags:
-            rows[kind][:] = (self._tau if of_tau else self._qdot)[(count - min(lag, count)) % depth]
-        if "tau_sign_mean" in kinds or "t_since_tau_flip" in kinds:
-            sign = np.sign(tau_d)
-            if count >= self._window:  # the sign leaving the window
-                self._sign_sum -= self._tau_sign[(count - self._window) % depth]
-            self._tau_sign[now] = sign
-            self._sign_sum += sign
-            if "tau_sign_mean" in kinds:
-                np.divide(self._sign_sum, min(count + 1, self._window), out=rows["tau_sign_mean"])
-            if "t_since_tau_flip" in kinds:
-                since = self._since_flip
-                since += self.dt
-                np.minimum(since, FLIP_CAP, out=since)
-                np.copyto(since, 0.0, where=sign * self._last_tau_sign < 0)  # signs in {−1, 0, 1}
-                np.copyto(self._last_tau_sign, sign, where=sign != 0)
-                rows["t_since_tau_flip"][:] = since
-        if "travel_since_reversal" in kinds:
-            vsign = np.sign(qdot_d)
-            np.copyto(self._reversal_q, q_d, where=vsign * self._last_qdot_sign < 0)
-            np.copyto(self._last_qdot_sign, vsign, where=vsign != 0)
-            row = rows["travel_since_reversal"]
-            np.subtract(q_d, self._reversal_q, out=row)
-            np.abs(row, out=row)
-        if "eps_lag" in kinds:
-            if q_measured is None:
+        if q_measured is None:
+            if self.needs_q:
                 raise ValueError("feature eps_lag needs q_measured at every push")
-            offset = self.measurement_offset
-            if count >= offset:
-                rows["eps_lag"][:] = self._q_d[(count - offset) % depth] - q_measured
-            else:
-                rows["eps_lag"][:] = 0.0  # no answered command yet
-        self._count = count + 1
-        return self._table.ravel()[self._take]
+            q_measured = q_d
+        r = [np.asarray(v, dtype=np.float64)[None] for v in (q_d, qdot_d, qddot_d, tau_d, q_measured)]
+        _advance(
+            self._no_start, r[0], r[1], r[2], r[3], r[4], self._lags, self._window,
+            self.measurement_offset, self.dt, self._alpha, self._buf, self._state, self._table,
+        )  # fmt: skip
+        return self._table.ravel()[self.take]
 
 
-def _column(frame: Any, name: str) -> np.ndarray:
-    return np.asarray(frame[name], dtype=float)
+def _columns(frame: Any, kind: str, arm_joints: Sequence[str]) -> np.ndarray:
+    return np.column_stack([np.asarray(frame[f"{kind}.{j}"], dtype=np.float64) for j in arm_joints])
 
 
 def feature_matrix(
@@ -185,26 +236,21 @@ def feature_matrix(
     measurement_offset: int | None = None,
 ) -> np.ndarray:
     """Rows × features for a dataset (a pyarrow Table or any column mapping of the dataset layout,
-    docs/observer.md), with the same :class:`FeatureBuilder` as at runtime, reset at every episode.
+    docs/observer.md), with the same kernel as :meth:`FeatureBuilder.push`, reset at every episode.
 
     ``eps_lag`` needs the encoders of cycle k: in the dataset they are ``q.J`` of row k − offset."""
     builder = FeatureBuilder(names, arm_joints, dt, measurement_offset=measurement_offset)
-    cols = {
-        kind: np.column_stack([_column(frame, f"{kind}.{j}") for j in arm_joints])
-        for kind in ("q_d", "qdot_d", "qddot_d", "tau_d", "q")
-    }
     episode = np.asarray(frame["episode"])
-    out = np.empty((len(episode), len(builder.names)))
-    offset, needs_q = builder.measurement_offset, builder.needs_q
-    starts = np.r_[True, episode[1:] != episode[:-1]] if len(episode) else np.zeros(0, dtype=bool)
-    start = 0
-    q = cols["q"]
-    rows = zip(cols["q_d"], cols["qdot_d"], cols["qddot_d"], cols["tau_d"], strict=True)
-    for r, (q_d, qdot_d, qddot_d, tau_d) in enumerate(rows):
-        if starts[r]:
-            builder.reset()
-            start = r
-        # the encoders of cycle r are the reading stored with row r − offset; before: unused (eps_lag 0)
-        measured = (q[r - offset] if r - offset >= start else q_d) if needs_q else None
-        out[r] = builder.push(q_d, qdot_d, qddot_d, tau_d, measured)
-    return out
+    n = len(episode)
+    start = np.r_[True, episode[1:] != episode[:-1]] if n else np.zeros(0, dtype=np.bool_)
+    q_d = _columns(frame, "q_d", arm_joints)
+    measured = q_d  # unused unless eps_lag is asked for
+    if builder.needs_q:
+        offset = builder.measurement_offset
+        # the encoders of cycle r are the reading stored with row r − offset, within the episode
+        measured = np.empty_like(q_d)
+        measured[offset:] = _columns(frame, "q", arm_joints)[: n - offset]
+        measured[:offset] = q_d[:offset]  # before: unused (eps_lag 0)
+    qdot_d, qddot_d, tau_d = (_columns(frame, k, arm_joints) for k in ("qdot_d", "qddot_d", "tau_d"))
+    table = builder.run(start, q_d, qdot_d, qddot_d, tau_d, measured)
+    return table.reshape(n, -1)[:, builder.take]

@@ -8,7 +8,9 @@ Families (``kind``), each a fit of ε (rad) on a joint's features x:
 * ``tree``: one regression tree (their RO-MAN 2018 method), grown by XGBoost (one round, η = 1, λ = 0);
 * ``xgboost``: boosted trees (the paper's model, Sec. III-B);
 * ``linear+xgboost``: beyond the paper: least squares first, boosted trees on its residual — the linear
-  part extrapolates to speeds training never saw, the trees (fed history features) model backlash.
+  part extrapolates to speeds training never saw, the trees (fed history features) model backlash;
+* ``xgboost+history``: beyond the paper: boosted trees on the paper's features plus the history of
+  every monitored joint (which side of its backlash gap each gear sits on, the demand sustained).
 
 A model directory holds one family per card: ``MODELS/model_card.json`` (the family ``train`` was
 asked for first, the paper's by default) and ``MODELS/<kind>/model_card.json`` for the others.
@@ -29,13 +31,15 @@ from pydantic import BaseModel, ConfigDict
 
 from taskqp.errors import ConfigError
 from taskqp.yamlio import validate
+from taskqp_plugins.observer import distributed
 from taskqp_plugins.observer.predict import Forest, JointModels, flatten
 
 CARD = "model_card.json"
 FORMAT = 1
-Kind = Literal["raw", "bias", "linear", "tree", "xgboost", "linear+xgboost"]
-KINDS: tuple[str, ...] = ("raw", "bias", "linear", "tree", "xgboost", "linear+xgboost")
-TREE_KINDS = ("tree", "xgboost", "linear+xgboost")
+Kind = Literal["raw", "bias", "linear", "tree", "xgboost", "linear+xgboost", "xgboost+history"]
+KINDS: tuple[str, ...] = ("raw", "bias", "linear", "tree", "xgboost", "linear+xgboost", "xgboost+history")
+TREE_KINDS = ("tree", "xgboost", "linear+xgboost", "xgboost+history")
+BOOSTED_KINDS = ("xgboost", "linear+xgboost", "xgboost+history")
 LINEAR_KINDS = ("bias", "linear", "linear+xgboost")  # kinds whose card has a "linear" part
 
 
@@ -102,6 +106,16 @@ class JointModel:
         """ε_exp (rad) for rows of this model's own features (the runtime's compiled path)."""
         return self.compiled().predict(X)[:, 0]
 
+    def predict_batch(self, X: np.ndarray) -> np.ndarray:
+        """ε_exp (rad) by XGBoost's own predictor: the reference the compiled path matches, and faster
+        on many rows (training's cross-validation)."""
+        out = np.full(len(X), self.intercept)
+        if self.coef is not None and len(self.coef):
+            out += X @ self.coef
+        if self.booster is not None:
+            out += self.booster.inplace_predict(X)
+        return out
+
 
 def compile_models(models: Sequence[JointModel], union: Sequence[str]) -> JointModels:
     """Every model in one compiled evaluator over the union feature row ``union``."""
@@ -125,26 +139,37 @@ def xgb_params(depth: int, eta: float, nthread: int, seed: int = 0) -> dict[str,
 
 def fit(
     kind: str,
-    X: np.ndarray,
-    y: np.ndarray,
+    X: Any,
+    y: Any,
     features: Sequence[str],
     *,
     n_estimators: int = 50,
     eta: float = 0.3,
     depth: int = 8,
-    nthread: int = 2,
+    nthread: int = 1,
+    cuts: xgb.QuantileDMatrix | None = None,
+    client: Any = None,
 ) -> JointModel:
-    """Fit one family on rows X (features in ``features`` order) and targets y (rad)."""
+    """Fit one family on rows X (features in ``features`` order) and targets y (rad): numpy arrays,
+    or Dask arrays on the cluster of ``client`` (a ``distributed.Client``, :mod:`.distributed`).
+    ``cuts``: a QuantileDMatrix of a sample of the same features whose histogram bins to reuse
+    (sketching the quantiles costs more than the fit on a few tens of thousands of rows)."""
     features = list(features)
     if kind == "raw":
         return JointModel("raw", [])
     if kind == "bias":
-        return JointModel("bias", [], np.zeros(0), float(np.mean(y)))
+        return JointModel("bias", [], np.zeros(0), float(y.mean()))
     coef, intercept = None, 0.0
     target = y
     if kind in ("linear", "linear+xgboost"):
-        A = np.column_stack([X, np.ones(len(X))])
-        sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+        if client is None:
+            A = np.column_stack([X, np.ones(len(X))])
+            sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+        else:
+            import dask.array as da
+
+            A = da.hstack([X, da.ones((X.shape[0], 1), chunks=(X.chunks[0], 1))])
+            sol = distributed.lstsq(A, y)
         coef, intercept = sol[:-1], float(sol[-1])
         if kind == "linear":
             return JointModel("linear", features, coef, intercept)
@@ -153,13 +178,16 @@ def fit(
         params = xgb_params(depth, 1.0, nthread) | {"lambda": 0.0}
         rounds = 1
         hyper: dict[str, Any] = {"max_depth": depth}
-    elif kind in ("xgboost", "linear+xgboost"):
+    elif kind in BOOSTED_KINDS:
         params = xgb_params(depth, eta, nthread)
         rounds = n_estimators
         hyper = {"n_estimators": n_estimators, "eta": eta, "max_depth": depth}
     else:
         raise ConfigError(f"unknown model kind {kind!r} (known: {', '.join(KINDS)})")
-    booster = xgb.train(params, xgb.QuantileDMatrix(X, target, nthread=nthread), rounds)
+    if client is None:
+        booster = xgb.train(params, xgb.QuantileDMatrix(X, target, nthread=nthread, ref=cuts), rounds)
+    else:
+        booster = distributed.train(client, params, X, target, rounds)
     return JointModel(kind, features, coef, intercept, booster, hyper)
 
 

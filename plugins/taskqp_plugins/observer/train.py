@@ -13,7 +13,12 @@ s-th row (``--search-rows``, said in the output and the card); the final models 
 ``--paper-defaults`` skips the search: the 6 most important features, N = 50, η = 0.3, depth 8.
 
 Besides the paper's model every baseline family is fitted on the same features (``linear``, ``tree``,
-``bias``), and the beyond-the-paper ``linear+xgboost`` on those plus the joint's history features.
+``bias``), and the beyond-the-paper families on those plus history features: ``xgboost+history`` (the
+history of every monitored joint) and ``linear+xgboost`` (the joint's own).
+
+Joints train in parallel (``--jobs``), each XGBoost fit on one thread: OpenMP threads that wait for
+each other at every tree level spin on a shared 2-core machine, where two single-threaded fits side by
+side cost a fraction of the CPU of one fit on two threads.
 """
 
 from __future__ import annotations
@@ -21,8 +26,10 @@ from __future__ import annotations
 import argparse
 import hashlib
 import math
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +39,7 @@ import xgboost as xgb
 from tqdm import tqdm
 
 from taskqp.errors import ConfigError
-from taskqp_plugins.observer import dataset, models
+from taskqp_plugins.observer import dataset, distributed, models
 from taskqp_plugins.observer.features import (
     HISTORY_KINDS,
     INSTANT_KINDS,
@@ -50,9 +57,12 @@ DEPTHS = (2, 3, 4, 5, 6, 7, 8, 9, 10, 12)
 TREE_DEPTHS = (6, 8, 10, 12, 14)
 RMSE_TOL_DEG = 0.02  # the paper's "difference < 0.02°" between grid points
 MAX_TOL = 0.05  # relative: a feature count whose MAX is within 5 % of the best is as good
-# History kinds the beyond-paper model adds for its own joint (eps_lag would learn the contact itself).
+# History kinds the beyond-paper models add (eps_lag would learn the contact itself).
 HISTORY = tuple(k for k in HISTORY_KINDS if k != "eps_lag")
-FAMILIES = ("xgboost", "linear+xgboost", "linear", "tree", "bias")
+FAMILIES = ("xgboost", "xgboost+history", "linear+xgboost", "linear", "tree", "bias")
+# xgboost+history's own N, η, depth: chosen on validation free motion (seeds training and evaluation
+# never use, docs/observer.md), fixed so that --paper-defaults and the search train the same model.
+HISTORY_N, HISTORY_ETA, HISTORY_DEPTH = 50, 0.3, 8
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -70,7 +80,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--families", nargs="+", default=list(FAMILIES), choices=FAMILIES, help="model families to fit"
     )
-    parser.add_argument("--nthread", type=int, default=2, help="XGBoost threads")
+    parser.add_argument("--jobs", type=int, default=2, help="joints trained in parallel")
+    parser.add_argument("--nthread", type=int, default=1, help="XGBoost threads per fit")
+    parser.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="train the final models on this Dask scheduler (tcp://host:port; the taskqp[dask] extra)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 
@@ -109,17 +125,34 @@ class Split:
 
 
 def cv_fit(
-    split: Split, cols: Sequence[int], kind: str, names: Sequence[str], delta: float, **hyper: Any
+    split: Split,
+    cols: Sequence[int],
+    kind: str,
+    names: Sequence[str],
+    delta: float,
+    *,
+    with_train: bool = False,
+    **hyper: Any,
 ) -> dict[str, float]:
-    """Mean over folds of train/validation RMSE, MAX and validation FP rate for one configuration."""
+    """Mean over folds of validation RMSE, MAX and FP rate for one configuration (and the training
+    folds' own, ``train_*``, with ``with_train``)."""
     rows: list[dict[str, float]] = []
+    X = split.X[:, cols]
+    if kind in models.TREE_KINDS and "cuts" not in hyper:
+        hyper["cuts"] = sketch(split, cols, hyper.get("nthread", 1))
     for tr, va in split.pairs():
-        X = split.X[:, cols]
         m = models.fit(kind, X[tr], split.y[tr], [names[c] for c in cols], **hyper)
-        val = error_stats(split.y[va] - m.predict(X[va]), delta)
-        train = error_stats(split.y[tr] - m.predict(X[tr]), delta)
-        rows.append(val | {f"train_{k}": v for k, v in train.items()})
+        row = error_stats(split.y[va] - m.predict_batch(X[va]), delta)
+        if with_train:
+            train = error_stats(split.y[tr] - m.predict_batch(X[tr]), delta)
+            row |= {f"train_{k}": v for k, v in train.items()}
+        rows.append(row)
     return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+
+
+def sketch(split: Split, cols: Sequence[int], nthread: int) -> xgb.QuantileDMatrix:
+    """The histogram bins of these features on the search rows, shared by every fit on them."""
+    return xgb.QuantileDMatrix(split.X[:, cols], nthread=nthread)
 
 
 def importance(X: np.ndarray, y: np.ndarray, names: Sequence[str], nthread: int) -> dict[str, float]:
@@ -262,20 +295,17 @@ def _log(msg: str) -> None:
     tqdm.write(f"taskqp observer train: {msg}")  # above the progress bar, if one is shown
 
 
+FinalFit = Callable[[str, list[int], dict[str, Any]], models.JointModel]
+
+
 def train_joint(
-    joint: str,
-    X: np.ndarray,
-    y: np.ndarray,
-    episode: np.ndarray,
-    names: list[str],
-    args: argparse.Namespace,
+    joint: str, split: Split, stride: int, names: list[str], args: argparse.Namespace, final: FinalFit
 ) -> tuple[dict[str, models.JointModel], dict[str, Any]]:
-    """Every requested family for one joint, and the analysis behind the paper's model."""
+    """Every requested family for one joint, and the analysis behind the paper's model: the search
+    and the cross-validation on ``split`` (every ``stride``-th row), the final models by
+    ``final(kind, columns, hyper)`` on every row."""
     delta = math.radians(args.delta)
     paper_cols = [i for i, n in enumerate(names) if n.rpartition(".")[2] in INSTANT_KINDS]
-    stride = max(1, math.ceil(len(y) / args.search_rows))
-    sub = slice(None, None, stride)
-    split = Split(X[sub], y[sub], folds(episode)[sub])
     nthread = args.nthread
     analysis: dict[str, Any] = {"search_rows": len(split.y), "search_stride": stride}
 
@@ -315,6 +345,7 @@ def train_joint(
                 eta=eta,
                 depth=d,
                 nthread=nthread,
+                with_train=True,
             )
             for d in DEPTHS
         }
@@ -322,12 +353,22 @@ def train_joint(
         analysis["depth"] = {"sweep": {str(d): r for d, r in sweep.items()}, "chosen": depth}
     cols = ranked[: int(count)]
     own = [names.index(f"{joint}.{k}") for k in HISTORY]
-    family_cols = {"xgboost": cols, "linear": cols, "tree": cols, "bias": cols, "linear+xgboost": cols + own}
+    monitored = [i for i, n in enumerate(names) if n.rpartition(".")[2] in HISTORY]  # every joint's
+    family_cols = {
+        "xgboost": cols,
+        "linear": cols,
+        "tree": cols,
+        "bias": cols,
+        "linear+xgboost": cols + own,
+        "xgboost+history": cols + monitored,
+    }
     hyper = {"n_estimators": n_est, "eta": eta, "depth": depth, "nthread": nthread}
     fitted: dict[str, models.JointModel] = {}
     for kind in args.families:
         fc = family_cols[kind]
         kind_hyper: dict[str, Any] = dict(hyper)
+        if kind == "xgboost+history":
+            kind_hyper |= {"n_estimators": HISTORY_N, "eta": HISTORY_ETA, "depth": HISTORY_DEPTH}
         if kind == "tree":
             if args.paper_defaults:
                 kind_hyper["depth"] = 10
@@ -340,11 +381,13 @@ def train_joint(
                     "sweep": {str(d): r for d, r in tree_sweep.items()},
                     "chosen": kind_hyper["depth"],
                 }
+        if kind in models.TREE_KINDS:  # the final fit bins as the cross-validation did
+            kind_hyper["cuts"] = sketch(split, fc, nthread)
         if kind == "xgboost" and "depth" in analysis:
             cv = analysis["depth"]["sweep"][str(depth)]
         else:
             cv = cv_fit(split, fc, kind, names, delta, **kind_hyper)
-        model = models.fit(kind, X[:, fc], y, [names[c] for c in fc], **kind_hyper)
+        model = final(kind, fc, kind_hyper)
         model.cv = {k: v for k, v in cv.items() if not k.startswith("train_")}
         fitted[kind] = model
     return fitted, analysis
@@ -355,9 +398,9 @@ def _paper_hyper() -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     data_dir, out = Path(args.data), Path(args.out)
-    table, manifest = dataset.read_dataset(data_dir)
+    manifest = dataset.read_manifest(data_dir)
     joints = list(args.joints or manifest["joints"])
     arm = list(manifest["arm_joints"])
     unknown = [j for j in joints if j not in arm]
@@ -366,11 +409,38 @@ def run(args: argparse.Namespace) -> int:
     if (out / models.CARD).exists():
         raise ConfigError(f"{out / models.CARD} exists: choose an empty --out directory")
     dt, latency = float(manifest["dt"]), int(manifest["latency_cycles"])
+    offset = measurement_offset(latency)
     names = candidate_names(arm, INSTANT_KINDS) + [f"{j}.{k}" for j in joints for k in HISTORY]
-    episode = np.asarray(table["episode"])
-    _log(f"{table.num_rows} rows from {data_dir}; features for {len(names)} candidates")
-    X = feature_matrix(table, names, arm, dt, measurement_offset=measurement_offset(latency))
+    client = distributed.connect(args.dask) if args.dask else None
+    if client is None:
+        table, manifest = dataset.read_dataset(data_dir)
+        X = feature_matrix(table, names, arm, dt, measurement_offset=offset)
+        Y = np.column_stack([np.asarray(table[f"eps.{j}"], dtype=float) for j in joints])
+        episode = np.asarray(table["episode"])
+    else:
+        X, Y, episode = distributed.arrays(client, data_dir, manifest, names, joints, offset)
+    rows = int(X.shape[0])
+    stride = max(1, math.ceil(rows / args.search_rows))
+    Xs, Ys, Es = X[::stride], Y[::stride], episode[::stride]
+    if client is not None:
+        Xs, Ys, Es = (np.asarray(a) for a in client.compute([Xs, Ys, Es], sync=True))
+    where = f"on the Dask cluster at {args.dask}" if client is not None else "here"
+    _log(f"{rows} rows from {data_dir}; features for {len(names)} candidates, computed {where}")
     t_features = time.perf_counter() - start
+    fold = folds(Es)
+    lock = threading.Lock()  # one xgboost.dask training at a time on the cluster
+
+    def final(ji: int) -> FinalFit:
+        def fit(kind: str, cols: list[int], hyper: dict[str, Any]) -> models.JointModel:
+            features = [names[c] for c in cols]
+            if client is None:
+                return models.fit(kind, X[:, cols], Y[:, ji], features, **hyper)
+            hyper = {k: v for k, v in hyper.items() if k != "cuts"}  # Dask sketches its own
+            with lock:
+                return models.fit(kind, X[:, cols], Y[:, ji], features, client=client, **hyper)
+
+        return fit
+
     meta = {
         "joints": joints,
         "arm_joints": arm,
@@ -378,7 +448,7 @@ def run(args: argparse.Namespace) -> int:
         "latency_cycles": latency,
         "delta_deg": args.delta,
         "dataset": {
-            "rows": table.num_rows,
+            "rows": rows,
             "sha256": dataset_hash(data_dir, manifest),
             "path": str(data_dir),
             "sim": {k: v for k, v in manifest.get("sim", {}).items() if k != "file"},  # what ε depends on
@@ -387,28 +457,44 @@ def run(args: argparse.Namespace) -> int:
     }
     per_family: dict[str, dict[str, models.JointModel]] = {k: {} for k in args.families}
     analyses: dict[str, Any] = {}
-    for joint in tqdm(joints, desc="training", unit="joint", disable=args.no_progress):
-        t0 = time.perf_counter()
-        y = np.asarray(table[f"eps.{joint}"], dtype=float)
-        fitted, analysis = train_joint(joint, X, y, episode, names, args)
-        for kind, m in fitted.items():
-            per_family[kind][joint] = m
-        analyses[joint] = analysis
-        m0 = fitted[args.families[0]]
-        cv = m0.cv or {}
-        _log(
-            f"{joint}: {len(m0.features)} features, {m0.hyper}; CV RMSE {cv.get('rmse_deg', 0):.3f}°, "
-            f"MAX {cv.get('max_deg', 0):.2f}°, FP@{args.delta}° {100 * cv.get('fp_rate', 0):.3f}% "
-            f"({time.perf_counter() - t0:.1f} s; search on {analysis['search_rows']} rows, every "
-            f"{analysis['search_stride']})"
-        )
-        if not args.no_figures:
-            _figures(out / "figures", joint, analysis, args.delta)
+
+    def one(joint: str) -> tuple[dict[str, models.JointModel], dict[str, Any], float]:
+        t0, ji = time.perf_counter(), joints.index(joint)
+        split = Split(Xs, Ys[:, ji], fold)
+        return (*train_joint(joint, split, stride, names, args, final(ji)), time.perf_counter() - t0)
+
+    bar = tqdm(total=len(joints), desc="training", unit="joint", disable=args.no_progress)
+    with ThreadPoolExecutor(max(1, args.jobs)) as pool:  # XGBoost and numpy release the GIL
+        for joint, (fitted, analysis, seconds) in zip(joints, pool.map(one, joints), strict=True):
+            for kind, m in fitted.items():
+                per_family[kind][joint] = m
+            analyses[joint] = analysis
+            m0 = fitted[args.families[0]]
+            cv = m0.cv or {}
+            bar.update()
+            _log(
+                f"{joint}: {len(m0.features)} features, {m0.hyper}; CV RMSE {cv.get('rmse_deg', 0):.3f}°, "
+                f"MAX {cv.get('max_deg', 0):.2f}°, FP@{args.delta}° {100 * cv.get('fp_rate', 0):.3f}% "
+                f"({seconds:.1f} s; search on {analysis['search_rows']} rows, every "
+                f"{analysis['search_stride']})"
+            )
+    bar.close()
+    if not args.no_figures:  # matplotlib is not thread-safe: after the pool
+        for joint in joints:
+            _figures(out / "figures", joint, analyses[joint], args.delta)
     elapsed = time.perf_counter() - start
-    timing = {"features_s": round(t_features, 2), "total_s": round(elapsed, 2), "nthread": args.nthread}
+    timing = {
+        "features_s": round(t_features, 2),
+        "total_s": round(elapsed, 2),
+        "cpu_s": round(time.process_time() - cpu_start, 2),
+        "jobs": args.jobs,
+        "nthread": args.nthread,
+    }
     primary = args.families[0]
     for kind in args.families:
         extra = {"analysis": analyses, "timing": timing} if kind == primary else {"timing": timing}
         models.save(models.card_dir(out, kind, primary), per_family[kind], meta | extra)
+    if client is not None:
+        client.close()
     _log(f"wrote {', '.join(args.families)} models to {out} in {elapsed:.1f} s (features {t_features:.1f} s)")
     return 0
