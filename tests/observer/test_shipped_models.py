@@ -45,7 +45,7 @@ def test_a_changed_simulator_default_is_detected(tmp_path: Path) -> None:
 def test_shipped_families_load_and_the_plugin_names_them_without_a_path() -> None:
     assert shipped.names() == ["pepper"]
     found = models.families(PEPPER)
-    assert list(found) == ["xgboost", "linear+xgboost"]
+    assert list(found) == ["xgboost", "linear+xgboost", "xgboost+history"]
     for kind, directory in found.items():
         card, fitted = models.load(directory)
         assert card.dataset.rows == 225_000 and card.dt == 0.012

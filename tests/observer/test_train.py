@@ -81,11 +81,19 @@ def test_full_search_writes_models_card_and_figures(
         # what the card's XGBoost file holds is what the compiled path evaluates
         assert np.max(np.abs(m.predict(X) - m.booster.predict(xgb.DMatrix(X)))) < 1e-6
         assert 0.0 <= m.cv["fp_rate"] <= 1.0 and m.cv["rmse_deg"] > 0  # type: ignore[index]
-    for kind in ("linear", "tree", "bias", "linear+xgboost"):
+    for kind in ("linear", "tree", "bias", "linear+xgboost", "xgboost+history"):
         sub_models = models.load(trained / kind)[1]
         assert all(sub_models[j].kind == kind for j in JOINTS)
     beyond = models.load(trained / "linear+xgboost")[1]
     assert any("tau_sign_mean" in n for n in beyond[JOINTS[0]].features)
+    # xgboost+history: the paper's features, then its own history and the other joint's
+    history = models.load(trained / "xgboost+history")[1]
+    for joint, other in (JOINTS, JOINTS[::-1]):
+        m = history[joint]
+        assert m.features[: len(fitted[joint].features)] == fitted[joint].features
+        assert f"{joint}.tau_impulse" in m.features and f"{other}.tau_d_ema" in m.features
+        assert f"{other}.tau_impulse" not in m.features
+        assert m.hyper == {"n_estimators": 100, "eta": 0.15, "max_depth": 8}
 
 
 def test_paper_defaults_skip_the_search(tmp_path_factory: pytest.TempPathFactory, tmp_path: Path) -> None:
@@ -100,10 +108,10 @@ def test_paper_defaults_skip_the_search(tmp_path_factory: pytest.TempPathFactory
         "--paper-defaults",
         "--joints",
         "LElbowYaw",
-        "--families",
-        "xgboost",
         "--no-figures",
     )
+    # the paper's analysis: its model and the baselines, not the beyond-paper families
+    assert list(models.families(out)) == ["xgboost", "bias", "linear", "tree"]
     fitted = models.load(out)[1]
     m = fitted["LElbowYaw"]
     assert len(m.features) == 6 and m.hyper == {"n_estimators": 50, "eta": 0.3, "max_depth": 8}

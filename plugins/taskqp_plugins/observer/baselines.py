@@ -1,6 +1,7 @@
 """The methods an evaluation compares: residuals per sample and joint, with a threshold each.
 
-* every trained family (``raw``, ``bias``, ``linear``, ``tree``, ``xgboost``, ``linear+xgboost``):
+* every trained family (``raw``, ``bias``, ``linear``, ``tree``, ``xgboost``, ``linear+xgboost``,
+  ``xgboost+history``):
   r = ε − ε_exp (rad), contact |r| ≥ δ; a push that raises q makes r negative;
 * the generalized momentum observer (:mod:`.momentum`) fed the simulator's true actuator torque
   (``momentum_oracle``) or a noisy, mis-scaled one (``momentum_noisy``): r ≈ τ_ext (N·m) low-passed,

@@ -34,14 +34,15 @@ from taskqp_plugins.observer.baselines import MOMENTUM_METHODS, Scores, momentum
 from taskqp_plugins.observer.features import feature_matrix, measurement_offset
 
 SITES = {"l_gripper": "hand", "LForeArm": "forearm", "LBicep": "upper_arm"}
-ORDER = ("raw", "bias", "linear", "tree", "xgboost", "linear+xgboost", *MOMENTUM_METHODS)
+ORDER = ("raw", "bias", "linear", "tree", "xgboost", "linear+xgboost", "xgboost+history", *MOMENTUM_METHODS)
 LABELS = {
     "raw": "raw ε threshold",
     "bias": "constant bias",
     "linear": "linear regression",
     "tree": "single regression tree",
     "xgboost": "boosted trees (paper)",
-    "linear+xgboost": "linear + boosted trees, history (beyond)",
+    "linear+xgboost": "linear + boosted trees, own history (beyond)",
+    "xgboost+history": "boosted trees, every joint's history (beyond)",
     "momentum_oracle": "momentum observer, true τ (oracle)",
     "momentum_noisy": "momentum observer, noisy τ ×0.8",
 }

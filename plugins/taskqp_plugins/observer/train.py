@@ -60,9 +60,13 @@ MAX_TOL = 0.05  # relative: a feature count whose MAX is within 5 % of the best 
 # History kinds the beyond-paper models add (eps_lag would learn the contact itself).
 HISTORY = tuple(k for k in HISTORY_KINDS if k != "eps_lag")
 FAMILIES = ("xgboost", "xgboost+history", "linear+xgboost", "linear", "tree", "bias")
-# xgboost+history's own N, η, depth: chosen on validation free motion (seeds training and evaluation
-# never use, docs/observer.md), fixed so that --paper-defaults and the search train the same model.
-HISTORY_N, HISTORY_ETA, HISTORY_DEPTH = 50, 0.3, 8
+PAPER_FAMILIES = ("xgboost", "linear", "tree", "bias")  # --paper-defaults: the paper's analysis
+# xgboost+history: the joint's own history and these kinds of the other monitored joints (whose motion
+# moves this joint's gear in its gap); its own N, η, depth. Chosen on validation free motion (seeds
+# that training and evaluation never use, docs/observer.md), fixed so that --paper-defaults and the
+# search train the same model.
+OTHER_HISTORY = ("tau_d_lag4", "tau_d_lag8", "tau_sign_mean", "move_since_reversal", "tau_d_ema")
+HISTORY_N, HISTORY_ETA, HISTORY_DEPTH = 100, 0.15, 8
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -78,7 +82,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--search-rows", type=int, default=60_000, help="rows the search uses (every s-th row)"
     )
     parser.add_argument(
-        "--families", nargs="+", default=list(FAMILIES), choices=FAMILIES, help="model families to fit"
+        "--families",
+        nargs="+",
+        choices=FAMILIES,
+        help="model families to fit (default: all; with --paper-defaults the paper's and its baselines)",
     )
     parser.add_argument("--jobs", type=int, default=2, help="joints trained in parallel")
     parser.add_argument("--nthread", type=int, default=1, help="XGBoost threads per fit")
@@ -299,7 +306,13 @@ FinalFit = Callable[[str, list[int], dict[str, Any]], models.JointModel]
 
 
 def train_joint(
-    joint: str, split: Split, stride: int, names: list[str], args: argparse.Namespace, final: FinalFit
+    joint: str,
+    monitored: Sequence[str],
+    split: Split,
+    stride: int,
+    names: list[str],
+    args: argparse.Namespace,
+    final: FinalFit,
 ) -> tuple[dict[str, models.JointModel], dict[str, Any]]:
     """Every requested family for one joint, and the analysis behind the paper's model: the search
     and the cross-validation on ``split`` (every ``stride``-th row), the final models by
@@ -353,14 +366,14 @@ def train_joint(
         analysis["depth"] = {"sweep": {str(d): r for d, r in sweep.items()}, "chosen": depth}
     cols = ranked[: int(count)]
     own = [names.index(f"{joint}.{k}") for k in HISTORY]
-    monitored = [i for i, n in enumerate(names) if n.rpartition(".")[2] in HISTORY]  # every joint's
+    others = [names.index(f"{j}.{k}") for j in monitored if j != joint for k in OTHER_HISTORY]
     family_cols = {
         "xgboost": cols,
         "linear": cols,
         "tree": cols,
         "bias": cols,
         "linear+xgboost": cols + own,
-        "xgboost+history": cols + monitored,
+        "xgboost+history": cols + own + others,
     }
     hyper = {"n_estimators": n_est, "eta": eta, "depth": depth, "nthread": nthread}
     fitted: dict[str, models.JointModel] = {}
@@ -399,6 +412,8 @@ def _paper_hyper() -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     start, cpu_start = time.perf_counter(), time.process_time()
+    if not args.families:
+        args.families = list(PAPER_FAMILIES if args.paper_defaults else FAMILIES)
     data_dir, out = Path(args.data), Path(args.out)
     manifest = dataset.read_manifest(data_dir)
     joints = list(args.joints or manifest["joints"])
@@ -461,7 +476,8 @@ def run(args: argparse.Namespace) -> int:
     def one(joint: str) -> tuple[dict[str, models.JointModel], dict[str, Any], float]:
         t0, ji = time.perf_counter(), joints.index(joint)
         split = Split(Xs, Ys[:, ji], fold)
-        return (*train_joint(joint, split, stride, names, args, final(ji)), time.perf_counter() - t0)
+        fitted, analysis = train_joint(joint, joints, split, stride, names, args, final(ji))
+        return fitted, analysis, time.perf_counter() - t0
 
     bar = tqdm(total=len(joints), desc="training", unit="joint", disable=args.no_progress)
     with ThreadPoolExecutor(max(1, args.jobs)) as pool:  # XGBoost and numpy release the GIL

@@ -1,11 +1,11 @@
 """Observer models shipped with the package, named without a path (``models: pepper``).
 
 ``pepper/`` was trained by ``taskqp observer train DATA --paper-defaults --families xgboost
-linear+xgboost`` on 225,000 rows of free motion collected by ``taskqp observer collect`` on the default
-simulator (``etc/sim/pepper.yaml``); its model card records those simulator parameters under
-``dataset.sim``. A change to the simulator's defaults invalidates them: :func:`stale` names what
-changed, and ``tests/observer/test_shipped_models.py`` fails until they are retrained (the command is
-in :data:`RETRAIN`).
+xgboost+history linear+xgboost`` on 225,000 rows of free motion collected by ``taskqp observer
+collect`` on the default simulator (``etc/sim/pepper.yaml``); its model card records those simulator
+parameters under ``dataset.sim``. A change to the simulator's defaults invalidates them: :func:`stale`
+names what changed, and ``tests/observer/test_shipped_models.py`` fails until they are retrained (the
+command is in :data:`RETRAIN`).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from typing import Any
 RETRAIN = (
     "rm -r plugins/taskqp_plugins/observer/shipped/pepper && "
     "taskqp observer collect --scenario train --duration 2700 --workers 2 --out DATA && "
-    "taskqp observer train DATA --paper-defaults --families xgboost linear+xgboost --no-figures "
-    "--out plugins/taskqp_plugins/observer/shipped/pepper"
+    "taskqp observer train DATA --paper-defaults --families xgboost xgboost+history linear+xgboost "
+    "--no-figures --out plugins/taskqp_plugins/observer/shipped/pepper"
 )
 
 
