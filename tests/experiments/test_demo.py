@@ -12,6 +12,9 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
+from taskqp.experiment.cli import resolve
+from taskqp.experiment.config import ExperimentConfig
+
 DEMO = [sys.executable, "-m", "taskqp.cli", "demo"]
 
 
@@ -42,12 +45,8 @@ def test_demo_runs_guided_compliance_and_cleans_up(tmp_path: Path, env: dict[str
     assert "| detected [%] |" in result.stdout.replace("case | condition | pushes ", "")
     document = json.loads((tmp_path / "metrics.json").read_text())
     conditions = {r["condition"] for r in document["runs"]}
-    assert conditions == {
-        "compliance",
-        "compliance, abrupt release",
-        "compliance, raw threshold",
-        "stiff arm",
-    }
+    shipped = ExperimentConfig.load(resolve("guided_compliance"))
+    assert conditions == {c.name for c in shipped.conditions} and "stiff arm" in conditions
     for run in document["runs"]:
         assert run["metrics"]["pushes"] >= 2  # pushes from 2 s, 1.5–3 s apart, until 1 s before the end
         assert pq.read_table(run["log"]).num_rows == round(8.0 / 0.012)

@@ -68,7 +68,7 @@ def test_guided_compliance_short_two_seeds(tmp_path: Path, env: dict[str, str]) 
     )
     assert result.returncode == 0, result.stderr
     document = json.loads((tmp_path / "metrics.json").read_text())
-    assert len(document["runs"]) == 2 * 4
+    assert len(document["runs"]) == 2 * 5
     by_seed: dict[int, list[float]] = {}
     for run in document["runs"]:
         m = run["metrics"]
@@ -77,7 +77,7 @@ def test_guided_compliance_short_two_seeds(tmp_path: Path, env: dict[str, str]) 
         assert m["push_impulse_Ns"] == np.float64(truth_sum(Path(run["log"]), "external").sum() * 0.012)
         by_seed.setdefault(run["seed"], []).append(m["pushes"])
         assert 0.0 <= m["detected_share"] <= 1.0 and m["free_minutes"] > 0.0
-    assert by_seed[0] != by_seed[1] or document["runs"][0]["metrics"] != document["runs"][4]["metrics"]
+    assert by_seed[0] != by_seed[1] or document["runs"][0]["metrics"] != document["runs"][5]["metrics"]
     pooled = document["aggregate"]["random set-points"]["compliance"]
     runs = [r["metrics"] for r in document["runs"] if r["condition"] == "compliance"]
     assert pooled["false_per_min"] == sum(m["false_detections"] for m in runs) / sum(

@@ -23,6 +23,8 @@ COLUMNS: dict[str, tuple[str, str, float]] = {
     "contact_impulse_Ns": ("contact impulse [N·s]", ".2f", 1.0),
     "pushes": ("pushes", ".1f", 1.0),
     "detected_share": ("detected [%]", ".1f", 100.0),
+    "free_minutes": ("push-free motion [min]", ".2f", 1.0),
+    "false_detections": ("false detections", ".1f", 1.0),
     "false_per_min": ("false / min", ".2f", 1.0),
     "reachable_pushes": ("pushes within reach", ".1f", 1.0),
     "detected_of_reachable": ("detected within reach [%]", ".1f", 100.0),

@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     target = docs / "figures" / "experiments"
     target.mkdir(parents=True, exist_ok=True)
     sections, wall = [], 0.0
-    for name in ("stop_on_contact", "guided_compliance", "release_transition"):
+    for name in ("stop_on_contact", "threshold_calibration", "guided_compliance", "release_transition"):
         exp = ExperimentConfig.load(resolve(name))
         if args.duration:
             exp = exp.model_copy(update={"duration": args.duration})

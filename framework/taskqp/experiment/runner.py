@@ -133,7 +133,7 @@ def measure(exp: ExperimentConfig, log: dict[str, np.ndarray], scenario: Scenari
         )
         for touch in sorted(scenario.touches, key=lambda touch: touch.onset)
     ]
-    if pushes:
+    if pushes or f"{exp.observer}.contact.{exp.monitored[0]}" in log:  # without pushes: false detections
         torque, travel = push_kinematics(robot, log, pushes, exp.monitored)
         sim = SimConfig.load(default_sim_config(exp.controller["robot"]))
         compliance = np.array([1.0 / sim.actuators.for_joint(j).kp for j in exp.monitored])  # rad/(N·m)

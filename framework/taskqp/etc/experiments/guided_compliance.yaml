@@ -2,10 +2,12 @@
 # while a person pushes the arm now and then; with the compliance law (Eq. 1, Table I's gains) the arm
 # yields in the direction of the push. The pushes are hands pressing in (stiffness 400 N/m) with 5–20 N
 # (what a hand would press with against a rigid arm), for 0.5–1 s, at random times, links and directions
-# (uniform on the sphere). The observer is the paper's learned one (XGBoost, the models shipped with
-# taskqp: `models: pepper`). Conditions: compliance with the dwell-and-blend release, compliance switching
-# straight back (the paper's abrupt release), compliance on the raw threshold (ε_exp = 0, the baseline),
-# and the stiff arm (observer on, no compliance).
+# (uniform on the sphere). The observer: the shipped `xgboost+history` models (the paper's boosted trees
+# with history features, `models: pepper`) at δ = 2.0°, the lowest threshold of etc/experiments/
+# threshold_calibration.yaml (this motion on other seeds, no pushes) with at most 1 false alarm per
+# minute (0.3 measured; docs/experiments.md). Conditions: compliance with the dwell-and-blend release,
+# compliance switching straight back (the paper's abrupt release), the paper's own observer (xgboost,
+# 2.5°), the raw threshold (ε_exp = 0, the baseline) at the same δ, and the stiff arm (no compliance).
 description: guided by touch — random set-points, scripted pushes, compliance against a stiff arm
 duration: 40.0  # s per run
 controller:
@@ -41,19 +43,23 @@ cases:
 conditions:
   - name: compliance
     plugins:
-      - {type: contact_observer, models: pepper}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
       - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: compliance, abrupt release
     plugins:
-      - {type: contact_observer, models: pepper}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
       - {type: compliance, dwell: 0.0, blend: 0.0}
+  - name: compliance, paper's observer
+    plugins:
+      - {type: contact_observer, models: pepper}  # xgboost on the paper's features, δ = 2.5°
+      - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: compliance, raw threshold
     plugins:
-      - {type: contact_observer, kind: raw}
+      - {type: contact_observer, kind: raw, delta_deg: 2.0}
       - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: stiff arm
     plugins:
-      - {type: contact_observer, models: pepper}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
 table:
   - pushes
   - detected_share

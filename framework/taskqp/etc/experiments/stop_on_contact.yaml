@@ -3,8 +3,9 @@
 # the back and must stop when it touches it. One case per LShoulderPitch target (the hand meets the back
 # lower or higher); conditions: no observer (the arm keeps pushing) and each observer with the
 # compliance law at K_c = K_v = 0 (stop on contact), held until the end (dwell: null): the paper's
-# learned observer (XGBoost, shipped: `models: pepper`), the beyond-paper linear+xgboost, and the raw
-# threshold (ε_exp = 0) as the baseline; and the learned observer with Table I's gains (the arm yields).
+# learned observer (XGBoost, shipped: `models: pepper`), the beyond-paper xgboost+history at
+# guided_compliance's δ = 2.0°, and the raw threshold (ε_exp = 0) as the baseline; and the learned
+# observer with Table I's gains (the arm yields).
 description: stop on contact with a person's back, at several shoulder pitch targets
 duration: 5.0  # s
 scenario: ../scenarios/person_back.yaml
@@ -50,9 +51,9 @@ conditions:
           LShoulderRoll: {K_c: 0, K_v: 0}
           LElbowYaw: {K_c: 0, K_v: 0}
           LElbowRoll: {K_c: 0, K_v: 0}
-  - name: learned, linear+xgboost
+  - name: learned, xgboost+history
     plugins:
-      - {type: contact_observer, kind: linear+xgboost, models: pepper}
+      - {type: contact_observer, kind: xgboost+history, models: pepper, delta_deg: 2.0}
       - type: compliance
         dwell: null
         gains:
