@@ -10,6 +10,14 @@ With ``median_window`` W > 1 the flag (and the published r) use the median of th
 it rejects isolated spikes but delays a step response by about W/2 cycles (W = 50, the authors' later
 code, costs ~300 ms at 12 ms).
 
+A gap — a state the controller never answered (its ``seq`` jumps), or a command the robot did not
+apply on the cycle after its state (``Sensors.extra["last_applied_seq"]``, where the interface reports
+it) — breaks the pairing: the commands kept before it answer no reading after it, and the arm moved
+on a held reference the model never saw, then caught up. The observer then publishes nothing (ε,
+ε_exp, r at 0, as at start) until ``offset`` regular cycles pair again, and flags no contact
+(``held_off``) until the link has been regular for as many cycles as the gap lasted, and at least
+``settle_cycles``: the longer the arm was off its commands, the longer its catching up.
+
 ``kind: raw`` is the raw-threshold baseline (ε_exp = 0) and needs no model directory. ``models`` is a
 directory, or the name of a model set shipped with the package (``models: pepper``: trained by
 ``taskqp observer train --paper-defaults`` on the default simulator, see :mod:`.shipped`).
@@ -31,7 +39,7 @@ from taskqp_plugins.observer.models import Kind
 from taskqp_plugins.observer.predict import JointModels
 
 PAPER_JOINTS = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]
-KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta")
+KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta", "held_off")
 
 
 class ContactObserverConfig(PluginConfig):
@@ -42,6 +50,7 @@ class ContactObserverConfig(PluginConfig):
     delta_deg: Annotated[float, Field(gt=0)] = 2.5  # deg, contact threshold |r| ≥ δ
     median_window: Annotated[int, Field(ge=1, le=500)] = 1  # samples; 1 = no filter
     latency_cycles: Annotated[int, Field(ge=0)] | None = None  # default: the card's; raw: 1
+    settle_cycles: Annotated[int, Field(ge=0)] = 10  # least regular cycles after a gap before flagging
 
 
 class ContactObserver(Plugin):
@@ -84,7 +93,14 @@ class ContactObserver(Plugin):
         store.make(f"{prefix}.eps_expected", self.eps_expected)
         store.make(f"{prefix}.contact", self.contact)
         store.make(f"{prefix}.delta", self.delta)
+        self.held_off = np.zeros((), dtype=bool)  # True while no contact is flagged after a gap
+        store.make(f"{prefix}.held_off", self.held_off)
         self._count = 0
+        self._run = 0  # cycles since the start or the last gap
+        self._seq = -1  # of the state answered last
+        self._regular_seq = 0  # of the last state that came without a gap
+        self._hold = 0  # cycles held off after the last gap
+        self.gaps = 0  # states that came after a gap, since the start
 
     def _load(
         self, config: ContactObserverConfig, controller: Controller
@@ -154,15 +170,34 @@ class ContactObserver(Plugin):
         return joints, card.latency_cycles, list(card.arm_joints)
 
     def reset(self, ctrl: Controller) -> None:
-        self._count = 0
+        self._count = self._run = self._hold = self.gaps = 0
+        self.held_off[...] = False
         if self.builder is not None:
             self.builder.reset()
         for a in (self._qd_hist, self._exp_hist, self._r_hist, self.residual, self.eps, self.eps_expected):
             a[:] = 0.0
         self.contact[:] = False
 
+    def _gap(self, ctrl: Controller) -> bool:
+        """Whether a gap precedes this step's state (never at the first step)."""
+        sensors = ctrl.sensors
+        assert sensors is not None
+        seq, previous, self._seq = sensors.seq, self._seq, sensors.seq
+        applied = sensors.extra.get("last_applied_seq", seq - 1)  # interfaces that do not say: on time
+        gap = self._count > 0 and (seq != previous + 1 or applied != seq - 1)
+        if not gap:
+            self._regular_seq = seq
+        return gap
+
     def after(self, ctrl: Controller) -> None:
-        k, slot = self._count, self._count % self.offset
+        if self._gap(ctrl):
+            self.gaps += 1
+            self._run = 0
+            self._hold = max(self.cfg.settle_cycles, self._seq - self._regular_seq)
+            for a in (self.residual, self.eps, self.eps_expected):
+                a[:] = 0.0
+            self.contact[:] = False
+        k, slot = self._run, self._count % self.offset
         if self.builder is not None and self.compiled is not None:
             a = self._arm
             row = self.builder.push(
@@ -171,6 +206,7 @@ class ContactObserver(Plugin):
             expected: np.ndarray | float = self.compiled.predict_row(row)
         else:
             expected = 0.0
+        self.held_off[...] = k < self._hold
         if k >= self.offset:  # the reading just read answers the command of step k − offset (this slot)
             self.eps[:] = self._qd_hist[slot] - ctrl.q_measured[self._mon]
             self.eps_expected[:] = self._exp_hist[slot]
@@ -181,9 +217,12 @@ class ContactObserver(Plugin):
                 r = np.median(self._r_hist[: min(k - self.offset + 1, w)], axis=0)
             self.residual[:] = r
             np.greater_equal(np.abs(r), self.delta, out=self.contact)
+            if self.held_off:
+                self.contact[:] = False
         self._qd_hist[slot] = ctrl.q_d[self._mon]
         self._exp_hist[slot] = expected
         self._count += 1
+        self._run += 1
 
     def log_values(self) -> dict[str, float]:
         out: dict[str, float] = {}
@@ -192,4 +231,6 @@ class ContactObserver(Plugin):
             out[f"eps.{j}"] = float(self.eps[i])
             out[f"eps_exp.{j}"] = float(self.eps_expected[i])
             out[f"contact.{j}"] = float(self.contact[i])
+        out["held_off"] = float(self.held_off)
+        out["gaps"] = float(self.gaps)
         return out
