@@ -4,7 +4,8 @@ Measured from the robot's own states (a passive Zenoh subscriber) and /proc:
 
 * missed cycles (ticks the robot skipped, its `missed_cycles` counter) and late cycles (states sent
   more than --late-ms after their tick t0 + i·control_dt);
-* the drift of the cycle clock: slope of (send time − tick) over the run, µs per minute;
+* the drift of the cycle clock: slope of the schedule's phase (the 10th percentile of send time −
+  tick, per tenth of the run) over the run, µs per minute;
 * resident memory of both processes, after a warm-up minute (or a tenth of the run) and at the end;
 * refused commands and watchdog holds (both 0 in a healthy run).
 
@@ -34,7 +35,9 @@ CONTROLLER = """\
 robot: pepper
 timestep: 0.012
 integration: open_loop
-interface: {{type: zenoh, endpoint: "tcp/127.0.0.1:{port}", timeout: 2.0, connect_timeout: 60}}
+# timeout: a machine loaded by other jobs stalled the link for 2 s once; the soak counts such stalls
+# (missed and late cycles) rather than stop at the first
+interface: {{type: zenoh, endpoint: "tcp/127.0.0.1:{port}", timeout: 30.0, connect_timeout: 60}}
 tasks:
   - type: posture
     stiffness: 20.0
@@ -128,8 +131,11 @@ def main() -> int:
     lateness = (send - send[0]) * 1e-9 - tick * dt  # s, relative to the first sample's
     lateness -= np.percentile(lateness, 1)  # the schedule's phase: the earliest states are on time
     minutes = (send - send[0]) * 1e-9 / 60
-    tenth = max(len(seq) // 10, 1)  # medians of the first and last tenth: robust to stalls in between
-    drift = (np.median(lateness[-tenth:]) - np.median(lateness[:tenth])) / (minutes[-1] * 0.9) * 1e6  # µs/min
+    # The schedule's phase is the lower envelope of the lateness (a loaded machine only adds lateness):
+    # its 10th percentile in each tenth of the run, and the drift the slope of a line through them.
+    chunks = np.array_split(np.arange(len(seq)), 10)
+    phase = [np.percentile(lateness[c], 10) for c in chunks]
+    drift = np.polyfit([np.median(minutes[c]) for c in chunks], phase, 1)[0] * 1e6  # µs/min
     late = int(np.count_nonzero(lateness > args.late_ms * 1e-3))
     growth = {k: rss1[k] - rss0[k] for k in rss0}
     c = final.counters

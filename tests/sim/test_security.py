@@ -71,12 +71,19 @@ def test_only_the_controller_identity_commands_the_robot(
     # The controller's identity: its commands are obeyed.
     target = start.q.copy()
     target[yaw] = 0.5
-    state = after
-    for _ in range(80):
+    state, applied = after, 0
+    # 80 of our answers applied (not 80 states: on a loaded machine some answers come too late and
+    # are refused as stale), within a budget of states
+    for _ in range(2000):
         ours.answer(state, target)
-        state = ours.latest(after=state.seq)
+        previous, state = state, ours.latest(after=state.seq)
+        applied += state.last_applied_seq != previous.last_applied_seq
+        if applied == 80:
+            break
     ours.close()
-    assert state.last_applied_seq >= state.seq - p.COMMAND_WINDOW and state.counters.refused == 0
+    assert applied == 80, f"{applied} answers applied in 2000 states: {state.counters}"
+    c = state.counters
+    assert c.refused == c.reasons["stale"], c  # late answers only: nothing else of ours was refused
     assert abs(state.q[yaw] - 0.5) < 2 * DEG, state.q[yaw] / DEG
 
 

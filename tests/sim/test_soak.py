@@ -1,5 +1,5 @@
 """The soak run, short (scripts/soak.py runs for an hour outside CI): a realtime robot process driven
-by `taskqp run` for one minute keeps its cycle clock, its memory and its commands."""
+by `taskqp run` for five minutes keeps its cycle clock, its memory and its commands."""
 
 from __future__ import annotations
 
@@ -10,14 +10,14 @@ from pathlib import Path
 SOAK = Path(__file__).resolve().parents[2] / "scripts" / "soak.py"
 
 
-def test_one_minute_of_realtime_control_keeps_clock_memory_and_commands() -> None:
-    # A minute cannot resolve 100 µs/min of drift on a loaded machine; 1 ms/min still catches a clock
-    # that restarts its schedule after a stall (12 ms per lost cycle).
+def test_five_minutes_of_realtime_control_keep_clock_memory_and_commands() -> None:
+    """The hour's checks (RSS growth < 10 MB, clock drift < 100 µs/min, no refusal but late answers),
+    with missed and late cycles counted, over five minutes of realtime robot time."""
     run = subprocess.run(
-        [sys.executable, str(SOAK), "--minutes", "1", "--max-drift", "1000"],
+        [sys.executable, str(SOAK), "--minutes", "5"],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=900,  # s: 5 min of run, and start-up on a loaded machine
     )
     print(run.stdout)
     assert run.returncode == 0 and run.stdout.rstrip().endswith("OK"), run.stdout + run.stderr
