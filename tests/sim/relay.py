@@ -46,7 +46,7 @@ class FaultyRelay:
         self.gaps = gaps or {}
         for channel, (period, lengths) in self.gaps.items():
             assert channel in CHANNELS and all(0 < n < period for n in lengths), (channel, period, lengths)
-        self.faults = dict.fromkeys(("dropped", "delayed", "duplicated", "reordered", "gap"), 0)
+        self.faults = dict.fromkeys(("dropped", "delayed", "duplicated", "reordered"), 0)
         self.cut: dict[str, list[int]] = {c: [] for c in CHANNELS}  # seq of every message cut by a gap
         self._seen = dict.fromkeys(CHANNELS, 0)
         self._queue: list[tuple[float, int, str, bytes]] = []
@@ -89,7 +89,6 @@ class FaultyRelay:
         now = time.monotonic()
         with self._lock:
             if self._in_gap(channel):
-                self.faults["gap"] += 1
                 self.cut[channel].append(p.decode_header(data).seq)
                 return
             draw = self.rng.random()

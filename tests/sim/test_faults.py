@@ -134,6 +134,27 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
     assert q[-1, yaw] > model.limits.upper[yaw] - 0.1  # it did drive the head to its limit, and held there
 
 
+def test_the_last_state_a_robot_sends_before_leaving_is_read_then_its_leaving(
+    spawn_robot: Spawn, connect: Connect
+) -> None:
+    """A robot process that stops after --max-cycles 3 publishes state 3, then withdraws its token.
+    A controller that reads only once the process is gone still gets state 3; the next read says the
+    robot left. (It said so at once, losing state 3, when the token's end was seen first: on a loaded
+    machine, often.)"""
+    robot = spawn_robot("--max-cycles", "3")
+    interface, sensors = connect(robot)
+    zeros = np.zeros(len(sensors.q))
+    for _ in range(2):
+        interface.write(Command(sensors.q, zeros, zeros, sensors.seq))
+        sensors = interface.read()
+    interface.write(Command(sensors.q, zeros, zeros, sensors.seq))
+    assert robot.popen.wait(60) == 0, robot.output()
+    _wait_for(lambda: interface._robot_left, 10, "the robot's token to go")
+    assert interface.read().seq == 3
+    with pytest.raises(InterfaceError, match="left"):
+        interface.read()
+
+
 def test_dropped_delayed_duplicated_reordered_messages_are_never_acted_on_when_stale(
     spawn_robot: Spawn, connect: Connect
 ) -> None:

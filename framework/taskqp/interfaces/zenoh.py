@@ -269,8 +269,6 @@ class ZenohInterface(RobotInterface):
 
     def _decode(self, payload: bytes) -> Sensors | None:
         """Sensors of a new state; None for a wake-up or a repeat (lockstep republishes unanswered states)."""
-        if self._robot_left:
-            raise InterfaceError(f"robot process on {self.keys.prefix} left (its liveliness token is gone)")
         if not payload:
             return None
         received_ns = time.monotonic_ns()
@@ -303,6 +301,9 @@ class ZenohInterface(RobotInterface):
             sensors = self._decode(self._states.recv().payload.to_bytes())
             if sensors is not None:
                 return sensors
+            if self._robot_left:  # only once the states received before are read: the last one counts
+                left = f"robot process on {self.keys.prefix} left (its liveliness token is gone)"
+                raise InterfaceError(left)
             if time.monotonic() >= deadline:
                 raise InterfaceError(f"robot process stopped publishing on {self.keys.state} for {timeout} s")
 
