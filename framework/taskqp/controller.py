@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -49,6 +50,14 @@ STAGES = (
     "write",
     "log",
 )
+
+
+@numba.njit("void(f8[:], f8[:], f8[:], f8)", cache=True)
+def _integrate(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, dt: float) -> None:
+    """q̇ += q̈ dt, then q += q̇ dt (semi-implicit Euler), in place; compiled: four numpy calls otherwise."""
+    for j in range(q.shape[0]):
+        qdot[j] += qddot[j] * dt
+        q[j] += qdot[j] * dt
 
 
 def _build(
@@ -314,8 +323,7 @@ class Controller:
         else:
             self.qddot_d[:] = qddot
         t5 = clock()
-        self.qdot_d += self.qddot_d * self.dt
-        self.q_d += self.qdot_d * self.dt
+        _integrate(self.q_d, self.qdot_d, self.qddot_d, self.dt)
         t6 = clock()
         # τ_d realises q̈_d at the state the QP chose it at, (q, q̇) before integration: the state
         # the torque rows were built at. A held step asks for no motion: gravity at the held q_d.
@@ -382,10 +390,8 @@ class Controller:
         row = self.log.row()
         n = self.robot.nv
         row[0], row[1], row[2] = self.time, self.iteration, self.sensors.seq
-        i = 3
-        for vec in (self.q_measured, self.q_d, self.qdot_d, self.qddot_d, self.tau_d):
-            row[i : i + n] = vec
-            i += n
+        i = 3 + 5 * n
+        np.concatenate((self.q_measured, self.q_d, self.qdot_d, self.qddot_d, self.tau_d), out=row[3:i])
         for task in self.tasks.values():
             row[i] = task.error_norm()
             i += 1
@@ -403,6 +409,5 @@ class Controller:
             i += 1
         for source, keys in self._log_sources:
             values = source.log_values()
-            for k in keys:
-                row[i] = values[k]
-                i += 1
+            row[i : i + len(keys)] = [values[k] for k in keys]
+            i += len(keys)

@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from taskqp.solver.qp import _active_bounds, _active_rows, _clip, _first_empty, _relax
+from taskqp.solver.qp import (
+    NON_FINITE,
+    _active_bounds,
+    _active_rows,
+    _check,
+    _clip,
+    _cost,
+    _first_empty,
+    _relax,
+)
 
 
 def test_relax_matches_numpy_on_the_used_rows_and_leaves_the_others() -> None:
@@ -70,3 +79,53 @@ def test_clip_and_first_empty_match_numpy() -> None:
         want = np.clip(x, lower, upper)
         _clip(x, lower, upper)
         np.testing.assert_array_equal(x, want)
+
+
+def test_cost_matches_numpy_with_a_kept_block() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        n, rows = rng.integers(1, 12), rng.integers(0, 15)
+        first = rng.integers(0, rows + 1)
+        A, b = rng.normal(size=(rows, n)), rng.normal(size=rows)
+        kept = rng.normal(size=(n, n))
+        kept = kept + kept.T
+        H, g = np.full((n, n), np.nan), np.full(n, np.nan)  # every entry must be written
+        _cost(A, b, first, kept, H, g)
+        np.testing.assert_allclose(H, A[first:].T @ A[first:] + kept, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(H, H.T)
+        np.testing.assert_allclose(g, -(b @ A), rtol=1e-12, atol=1e-12)
+
+
+def test_check_finds_non_finite_data_and_empty_bounds() -> None:
+    rng = np.random.default_rng(4)
+    n, m = 5, 3
+    for _ in range(200):
+        H, g, C = rng.normal(size=(n, n)), rng.normal(size=n), rng.normal(size=(m, n))
+        lower, upper = rng.normal(size=n) - 1.0, rng.normal(size=n) + 1.0
+        row_lower, row_upper = np.full(m, -np.inf), np.full(m, np.inf)  # infinite bounds are allowed
+        data = (H, g, C, lower, upper, row_lower, row_upper)
+        kind = rng.integers(0, 4)
+        if kind == 1:  # inf in H, g or C; or NaN in any array
+            where = data[rng.integers(0, 3)]
+            where.flat[rng.integers(0, where.size)] = rng.choice([np.inf, -np.inf, np.nan])
+        elif kind == 2:
+            where = data[rng.integers(3, 7)]
+            where[rng.integers(0, where.size)] = np.nan
+        elif kind == 3:
+            lower[rng.integers(0, n)] = 5.0  # above every upper
+        finite = all(np.isfinite(a).all() for a in data[:3]) and not any(np.isnan(a).any() for a in data[3:])
+        empty = np.flatnonzero(lower > upper)
+        want = NON_FINITE if not finite else (empty[0] if empty.size else -1)
+        assert _check(*data) == want
+
+
+def test_integration_matches_numpy() -> None:
+    from taskqp.controller import _integrate
+
+    rng = np.random.default_rng(5)
+    q, v, a = rng.normal(size=(3, 9))
+    want_v = v + a * 0.012
+    want_q = q + want_v * 0.012
+    _integrate(q, v, a, 0.012)
+    np.testing.assert_array_equal(v, want_v)
+    np.testing.assert_array_equal(q, want_q)

@@ -174,6 +174,8 @@ class SelfCollision(Constraint):
         self._results_of: object = None
         self._upper = np.full(n, INFINITY)
         self._jd, self._lower = np.zeros((n, robot.nv)), np.zeros(n)  # the rows, rewritten every step
+        # The same arrays every step.
+        self._given = ConstraintRows(matrix=self._jd, row_lower=self._lower, row_upper=self._upper)
         self.saturated_rows = 0  # rows at the box's full deceleration at the last update
         self.saturated_total = 0  # summed since reset
 
@@ -217,4 +219,4 @@ class SelfCollision(Constraint):
             self._lower,
         )
         self.saturated_total += self.saturated_rows
-        return ConstraintRows(matrix=self._jd, row_lower=self._lower, row_upper=self._upper)
+        return self._given

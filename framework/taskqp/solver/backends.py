@@ -84,8 +84,9 @@ class ProxsuiteBackend(Backend):
         self._proxsuite = proxsuite
         self._solved = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         self._qp: Any = None  # None: the next solve starts cold
+        self._results: Any = None  # self._qp.results, kept: each attribute access costs ~1 µs
 
-    def _create(self, problem: QPProblem) -> None:
+    def _create(self, problem: QPProblem) -> Any:
         px = self._proxsuite
         qp = px.proxqp.dense.QP(self.n, 0, self.m, True)
         qp.settings.eps_abs = self.config.eps_abs
@@ -99,7 +100,8 @@ class ProxsuiteBackend(Backend):
         qp.settings.eps_dual_inf = 0.1 * self.config.regularization
         qp.settings.verbose = False
         qp.init(*proxsuite_data(problem))
-        self._qp = qp
+        self._qp, self._results = qp, qp.results
+        return qp
 
     @property
     def warm(self) -> bool:
@@ -108,15 +110,16 @@ class ProxsuiteBackend(Backend):
 
     def _attempt(self, problem: QPProblem) -> tuple[bool, int]:
         """One capped run, warm if there is a previous solution; (solved, iterations)."""
-        if self._qp is None:
-            self._create(problem)
+        qp = self._qp
+        if qp is None:
+            qp = self._create(problem)
+            qp.solve()  # cold: proxsuite's default initial guess
+            # Every later solve of this object starts from the previous result (a setting it keeps).
+            qp.settings.initial_guess = self._proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         else:
-            self._qp.settings.initial_guess = (
-                self._proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            )
-            self._qp.update(*proxsuite_data(problem))
-        self._qp.solve()
-        info = self._qp.results.info
+            qp.update(*proxsuite_data(problem))
+            qp.solve()
+        info = self._results.info
         return info.status == self._solved, int(info.iter)
 
     def solve(self, problem: QPProblem) -> SolverResult:
@@ -128,11 +131,11 @@ class ProxsuiteBackend(Backend):
             self._qp = None
             ok, more = self._attempt(problem)
             iterations += more
-        qp = self._qp
-        status = "solved" if ok else qp.results.info.status.name
+        results = self._results
+        status = "solved" if ok else results.info.status.name
         if not ok:
             self._qp = None  # the next step starts cold
-        return SolverResult(qp.results.x.copy(), ok, status, iterations)
+        return SolverResult(results.x.copy(), ok, status, iterations)
 
 
 class DaqpBackend(Backend):

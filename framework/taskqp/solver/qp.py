@@ -54,6 +54,24 @@ def _relax(
     return relaxed
 
 
+@numba.njit("void(f8[:, :], f8[:], int64, f8[:, :], f8[:, :], f8[:])", cache=True)
+def _cost(A: np.ndarray, b: np.ndarray, first: int, H_kept: np.ndarray, H: np.ndarray, g: np.ndarray) -> None:
+    """H = Σ_{r ≥ first} A_rᵀA_r + H_kept (symmetric: each pair of entries computed once) and
+    g = −Aᵀb over all rows (compiled: four numpy calls otherwise, on transposed small arrays)."""
+    n = A.shape[1]
+    for i in range(n):
+        for j in range(i, n):
+            h = 0.0
+            for r in range(first, A.shape[0]):
+                h += A[r, i] * A[r, j]
+            H[i, j] = h + H_kept[i, j]
+            H[j, i] = h + H_kept[j, i]
+        s = 0.0
+        for r in range(A.shape[0]):
+            s += b[r] * A[r, i]
+        g[i] = -s
+
+
 @numba.njit("int64(f8[:, :], f8[:], f8[:], f8[:], int64, int64, f8)", cache=True)
 def _active_rows(
     C: np.ndarray,
@@ -97,6 +115,37 @@ def _first_empty(lower: np.ndarray, upper: np.ndarray) -> int:
     return -1
 
 
+NON_FINITE = -2  # _check: H, g or C has NaN or inf, or a bound has NaN
+
+
+@numba.njit("int64(f8[:, :], f8[:], f8[:, :], f8[:], f8[:], f8[:], f8[:])", cache=True)
+def _check(
+    H: np.ndarray,
+    g: np.ndarray,
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+) -> int:
+    """NON_FINITE, else the first variable with empty bounds (:func:`_first_empty`), −1 if none.
+
+    Compiled, one pass: the same with numpy is ~10 calls a step. Bounds may be infinite, not NaN."""
+    for a in (H, C):
+        for i in range(a.shape[0]):
+            for j in range(a.shape[1]):
+                if not np.isfinite(a[i, j]):
+                    return NON_FINITE
+    for j in range(g.shape[0]):
+        if not np.isfinite(g[j]):
+            return NON_FINITE
+    for b in (lower, upper, row_lower, row_upper):
+        for j in range(b.shape[0]):
+            if np.isnan(b[j]):
+                return NON_FINITE
+    return _first_empty(lower, upper)
+
+
 @numba.njit("void(f8[:], f8[:], f8[:])", cache=True)
 def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
     """x := clip(x, lower, upper) in place (compiled: np.clip's dispatch costs more than the work)."""
@@ -128,9 +177,8 @@ class TaskQP:
             task.A = self._A[start : start + task.dim]  # tasks write their rows straight into the stack
             task.b = self._b[start : start + task.dim]
             start += task.dim
-        first_varying = sum(t.dim for t in self._constant)
-        self._A_varying = self._A[first_varying:]
-        self._A_constant = self._A[:first_varying]
+        self._first_varying = sum(t.dim for t in self._constant)
+        self._A_constant = self._A[: self._first_varying]
         self._H_constant = np.zeros((nv, nv))  # λI + Σ AᵀA of the constant tasks
         self._constant_versions: tuple[int, ...] | None = None
         self._row_slices = []
@@ -158,15 +206,12 @@ class TaskQP:
         for task in self.tasks:
             task.update(state)
         p = self.problem
-        versions = tuple(t.rows_version for t in self._constant)  # type: ignore[attr-defined]
+        versions = tuple([t.rows_version for t in self._constant])  # type: ignore[attr-defined]
         if versions != self._constant_versions:
             np.matmul(self._A_constant.T, self._A_constant, out=self._H_constant)
             self._H_constant.flat[:: self.nv + 1] += self.config.regularization
             self._constant_versions = versions
-        np.matmul(self._A_varying.T, self._A_varying, out=p.H)
-        p.H += self._H_constant
-        np.matmul(self._b, self._A, out=p.g)
-        np.negative(p.g, out=p.g)
+        _cost(self._A, self._b, self._first_varying, self._H_constant, p.H, p.g)
         self.constraint_rows = []
         bounded = False
         used_rows = self._used_rows
@@ -250,11 +295,9 @@ class TaskQP:
         """Solve what :meth:`build` filled in."""
         p = problem
         # A backend given NaN or inf spends its whole iteration budget (seconds with proxsuite) and fails.
-        if not (np.isfinite(p.H).all() and np.isfinite(p.g).all() and np.isfinite(p.C).all()) or any(
-            np.isnan(b).any() for b in (p.lower, p.upper, p.row_lower, p.row_upper)
-        ):
+        bad = _check(p.H, p.g, p.C, p.lower, p.upper, p.row_lower, p.row_upper)
+        if bad == NON_FINITE:
             raise SolverError("non-finite QP data (a task or constraint produced NaN or inf)", p.copy())
-        bad = _first_empty(problem.lower, problem.upper)
         if bad >= 0:
             raise SolverError(
                 f"empty bounds on joint {bad}: {problem.lower[bad]:.6g} > {problem.upper[bad]:.6g}",

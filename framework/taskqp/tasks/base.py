@@ -19,6 +19,7 @@ import math
 from abc import ABC, abstractmethod
 from typing import Annotated, ClassVar
 
+import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -26,6 +27,43 @@ from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 
 NonNegative = Annotated[float, Field(ge=0)]
+
+
+@numba.njit(
+    "void(f8[:], f8[:, :], f8[:], f8[:], f8[:], f8[:], f8, f8, f8[:], b1[:], f8[:], f8[:], f8[:, :], f8[:])",
+    cache=True,
+)
+def _rows(
+    error: np.ndarray,
+    J: np.ndarray,
+    v: np.ndarray,
+    ref_velocity: np.ndarray,
+    ref_acceleration: np.ndarray,
+    jdot_qdot: np.ndarray,
+    stiffness: float,
+    damping: float,
+    scale: np.ndarray,
+    unselected: np.ndarray,
+    error_velocity: np.ndarray,
+    desired: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """:meth:`Task.update`'s law, one row at a time (compiled: the same with numpy is ~10 small-array
+    calls): ė = J q̇ − v_ref with the full J, then J's ``unselected`` columns zeroed (in place),
+    a* = −K e − D ė + a_ref, A = scale J, b = scale (a* − J̇q̇)."""
+    for i in range(error.shape[0]):
+        e_dot = 0.0
+        for j in range(J.shape[1]):
+            e_dot += J[i, j] * v[j]
+        e_dot -= ref_velocity[i]
+        error_velocity[i] = e_dot
+        desired[i] = error[i] * -stiffness - damping * e_dot + ref_acceleration[i]
+        b[i] = (desired[i] - jdot_qdot[i]) * scale[i]
+        for j in range(J.shape[1]):
+            if unselected[j]:
+                J[i, j] = 0.0
+            A[i, j] = J[i, j] * scale[i]
 
 
 class TaskConfig(BaseModel):
@@ -73,6 +111,7 @@ class Task(ABC):
         self.dim_weight = np.ones(self.dim) if config.dim_weight is None else np.array(config.dim_weight)
         self.selection: np.ndarray | None = None  # joints the rows may use (bool, nv)
         self._unselected: np.ndarray | None = None
+        self._none_unselected = np.zeros(nv, dtype=bool)  # what update's kernel takes without selection
         if config.joints is not None:
             mask = np.zeros(nv, dtype=bool)
             for i, joint in enumerate(config.joints):
@@ -107,18 +146,23 @@ class Task(ABC):
         self.compute(state)
         # ė from the full J: the damping acts on the error's real rate, whichever joints move it;
         # only the rows are restricted to the selected joints.
-        np.matmul(self.jacobian, state.v, out=self.error_velocity)
-        self.error_velocity -= self.ref_velocity
-        if self._unselected is not None:
-            self.jacobian[:, self._unselected] = 0.0
-        a = self.desired_acceleration
-        np.multiply(self.error, -self.stiffness, out=a)
-        a -= self.damping * self.error_velocity
-        a += self.ref_acceleration
-        scale = math.sqrt(self.weight) * self.dim_weight
-        np.multiply(self.jacobian, scale[:, None], out=self.A)
-        np.subtract(a, self.jdot_qdot, out=self.b)
-        self.b *= scale
+        _rows(
+            self.error,
+            self.jacobian,
+            state.v,
+            self.ref_velocity,
+            self.ref_acceleration,
+            self.jdot_qdot,
+            self.stiffness,
+            self.damping,
+            math.sqrt(self.weight) * self.dim_weight,
+            self._none_unselected if self._unselected is None else self._unselected,
+            self.error_velocity,
+            self.desired_acceleration,
+            self.A,
+            self.b,
+        )
 
     def error_norm(self) -> float:
-        return float(np.linalg.norm(self.error))
+        e = self.error
+        return math.sqrt(e @ e)  # np.linalg.norm's own formula for a vector, without its checks

@@ -106,6 +106,10 @@ class Compliance(Plugin):
     def before(self, ctrl: Controller) -> None:
         store, prefix = ctrl.datastore, self.cfg.observer
         flagged = store.get(f"{prefix}.contact", np.ndarray)[self._columns]
+        if not flagged.any() and (self.phase == FREE).all():
+            # Idle: every joint stays FREE (its last contact, if any, is past dwell + blend), as below.
+            self.task.release(self.indices)
+            return
         r = store.get(f"{prefix}.residual", np.ndarray)[self._columns]
         idx = self.indices
         # Eq. 1, on the desired state of the previous step (ctrl.q_d is still q_d(t−1) here).
