@@ -388,26 +388,22 @@ class Controller:
     def _log_row(self) -> None:
         assert self.log is not None and self.sensors is not None
         row = self.log.row()
-        n = self.robot.nv
         row[0], row[1], row[2] = self.time, self.iteration, self.sensors.seq
-        i = 3 + 5 * n
+        i = 3 + 5 * self.robot.nv
         np.concatenate((self.q_measured, self.q_d, self.qdot_d, self.qddot_d, self.tau_d), out=row[3:i])
-        for task in self.tasks.values():
-            row[i] = task.error_norm()
-            i += 1
-        active = self.qp.active_rows(self.qddot_d) if not self.solver_failed else [0] * len(self.constraints)
-        row[i : i + len(active)] = active
-        i += len(active)
+        # The scalars after the vectors, in column order, gathered in a list and written at once.
+        tail = [task.error_norm() for task in self.tasks.values()]
+        tail += self.qp.active_rows(self.qddot_d) if not self.solver_failed else [0] * len(self.constraints)
         last = self.qp.last
-        row[i] = 0.0 if self.solver_failed else 1.0
-        row[i + 1] = last.iterations if last is not None else 0
-        row[i + 2] = self.solver_failures
-        row[i + 3] = self.qp.relaxed_rows
-        i += 4
-        for s in STAGES:
-            row[i] = self.timings[s]
-            i += 1
+        tail += (
+            0.0 if self.solver_failed else 1.0,
+            last.iterations if last is not None else 0,
+            self.solver_failures,
+            self.qp.relaxed_rows,
+        )
+        timings = self.timings
+        tail += [timings[s] for s in STAGES]
         for source, keys in self._log_sources:
             values = source.log_values()
-            row[i : i + len(keys)] = [values[k] for k in keys]
-            i += len(keys)
+            tail += [values[k] for k in keys]
+        row[i:] = tail

@@ -165,4 +165,4 @@ class Task(ABC):
 
     def error_norm(self) -> float:
         e = self.error
-        return math.sqrt(e @ e)  # np.linalg.norm's own formula for a vector, without its checks
+        return math.sqrt(e.dot(e))  # np.linalg.norm's own formula for a vector, without its checks

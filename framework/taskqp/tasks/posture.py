@@ -108,7 +108,7 @@ class PostureTask(Task):
 
     def compute(self, state: RobotState) -> None:
         np.subtract(state.q, self.target, out=self.error)
-        if self.overridden.any():
+        if np.count_nonzero(self.overridden):  # not .any(): its Python wrapper costs 3×
             self.error[:] = state.q - self.tracked()
         self.jacobian[:] = self._identity  # J = I (the last update may have masked it); J̇q̇ = 0
 
@@ -124,7 +124,7 @@ class PostureTask(Task):
             self._rows_of = (id(self.A), self.weight)
             self.rows_version += 1
         v_ref, a_ref = self.ref_velocity, self.ref_acceleration
-        if self.overridden.any():
+        if np.count_nonzero(self.overridden):
             # The generator's feed-forward weighs like its reference: an overridden joint loses its speed.
             keep = np.where(self.overridden, 1.0 - self._share, 1.0)
             v_ref, a_ref = v_ref * keep, a_ref * keep

@@ -106,7 +106,7 @@ class Compliance(Plugin):
     def before(self, ctrl: Controller) -> None:
         store, prefix = ctrl.datastore, self.cfg.observer
         flagged = store.get(f"{prefix}.contact", np.ndarray)[self._columns]
-        if not flagged.any() and (self.phase == FREE).all():
+        if not np.count_nonzero(flagged) and not np.count_nonzero(self.phase != FREE):
             # Idle: every joint stays FREE (its last contact, if any, is past dwell + blend), as below.
             self.task.release(self.indices)
             return
