@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -26,9 +28,9 @@ class OrientationTask(FrameTask):
         self.error[:] = pin.log3(rotation)
         jlog = pin.Jlog3(rotation)
         angular = state.frame_jacobian(self.frame_id, LOCAL)[3:]
-        np.matmul(jlog, angular, out=self.jacobian)
-        omega = angular @ state.v  # rad/s, body axes
+        np.dot(jlog, angular, out=self.jacobian)  # np.dot, not matmul: half the dispatch on small arrays
+        omega = angular.dot(state.v)  # rad/s, body axes
         curvature = log_curvature(
-            lambda s: pin.log3(rotation @ pin.exp3(s * omega)), self.error, float(np.linalg.norm(omega))
+            lambda s: pin.log3(rotation @ pin.exp3(s * omega)), self.error, math.sqrt(omega.dot(omega))
         )
-        self.jdot_qdot[:] = jlog @ state.frame_drift(self.frame_id, LOCAL)[3:] + curvature
+        self.jdot_qdot[:] = jlog.dot(state.frame_drift(self.frame_id, LOCAL)[3:]) + curvature

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -25,9 +27,9 @@ class TransformTask(FrameTask):
         self.error[:] = pin.log6(pose).vector
         jlog = pin.Jlog6(pose)
         body = state.frame_jacobian(self.frame_id, LOCAL)
-        np.matmul(jlog, body, out=self.jacobian)
-        twist = body @ state.v  # m/s and rad/s, body axes
+        np.dot(jlog, body, out=self.jacobian)  # np.dot, not matmul: half the dispatch on small arrays
+        twist = body.dot(state.v)  # m/s and rad/s, body axes
         curvature = log_curvature(
-            lambda s: pin.log6(pose * pin.exp6(s * twist)).vector, self.error, float(np.linalg.norm(twist))
+            lambda s: pin.log6(pose * pin.exp6(s * twist)).vector, self.error, math.sqrt(twist.dot(twist))
         )
-        self.jdot_qdot[:] = jlog @ state.frame_drift(self.frame_id, LOCAL) + curvature
+        self.jdot_qdot[:] = jlog.dot(state.frame_drift(self.frame_id, LOCAL)) + curvature
