@@ -230,7 +230,9 @@ class ZenohInterface(RobotInterface):
             raise InterfaceError("zenoh interface: write() before start() or after stop()")
         self._pending = None
         for name, vector in (("q", command.q), ("qdot", command.qdot), ("tau", command.tau)):
-            bad = np.flatnonzero(~np.isfinite(vector))
+            if math.isfinite(vector.dot(vector)):  # one call; a NaN or inf anywhere makes it non-finite
+                continue
+            bad = np.flatnonzero(~np.isfinite(vector))  # (or only an overflow of the sum: then none)
             if bad.size:  # the controller holds on a failed QP; this is the last line of defence
                 joint = self.joint_names[int(bad[0])]
                 raise InterfaceError(
