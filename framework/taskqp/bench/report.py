@@ -117,6 +117,69 @@ def _backend_table(report: dict[str, Any]) -> list[str]:
     return lines
 
 
+# Issue 9's "done when", measured on the machine of the run (µs, ratios, real-time factor).
+TARGET_FULL_MEDIAN_US, TARGET_FULL_P99_US = 150.0, 500.0
+TARGET_FLOOR_RATIO = 2.5
+TARGET_TSID_RATIO, TARGET_PINK_RATIO = 1.5, 3.0
+TARGET_LOCKSTEP_FACTOR = 50.0
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "**not met**"
+
+
+def _targets(report: dict[str, Any]) -> list[str]:
+    """One line per target of issue 9, from this run's figures."""
+    cases, lines = report["cases"], []
+    full = cases.get("pepper_full")
+    if full is not None:
+        plugins = ", ".join(full["plugins"]) or "no plugins"
+        ok = full["median_us"] <= TARGET_FULL_MEDIAN_US and full["p99_us"] <= TARGET_FULL_P99_US
+        lines.append(
+            f"- `pepper_full` ({plugins}) median ≤ {TARGET_FULL_MEDIAN_US:.0f} µs and p99 ≤ "
+            f"{TARGET_FULL_P99_US:.0f} µs: {full['median_us']:.0f} / {full['p99_us']:.0f} µs, {_verdict(ok)}."
+        )
+    if cases:
+        worst = max(cases, key=lambda n: cases[n]["ratio"])
+        over = [n for n, c in cases.items() if c["ratio"] > TARGET_FLOOR_RATIO]
+        lines.append(
+            f"- step / floor ≤ {TARGET_FLOOR_RATIO} for every case: {len(cases) - len(over)} of {len(cases)} "
+            f"cases; the worst `{worst}` at {cases[worst]['ratio']:.2f}, {_verdict(not over)}."
+        )
+    for name, tsid in sorted(report["peers"].get("tsid", {}).items()):
+        pink = report["peers"].get("pink", {}).get(name, {})
+        if "median_us" not in tsid or "median_us" not in pink:
+            continue
+        ours = cases[name]["median_us"]
+        to_tsid, pink_to_us = ours / tsid["median_us"], pink["median_us"] / ours
+        lines.append(
+            f"- `{name}`: taskqp / TSID ≤ {TARGET_TSID_RATIO} and pink / taskqp ≥ {TARGET_PINK_RATIO}: "
+            f"{to_tsid:.2f} and {pink_to_us:.2f}, {_verdict(to_tsid <= TARGET_TSID_RATIO)} and "
+            f"{_verdict(pink_to_us >= TARGET_PINK_RATIO)}."
+        )
+    link = report.get("link") or {}
+    lockstep = {
+        k: r["realtime_factor"]
+        for k, r in link.items()
+        if k.startswith("lockstep") and isinstance(r, dict) and "realtime_factor" in r
+    }
+    if lockstep:
+        best = max(lockstep, key=lockstep.__getitem__)
+        physics = link.get("sim_step_median_us")
+        cycle_us = 1e6 * cases["pepper_full"]["timestep"] if "pepper_full" in cases else None
+        ceiling = (
+            f"; the physics alone (`SimRobot.step`, {physics:.0f} µs a cycle) caps it at "
+            f"{cycle_us / physics:.0f}×"
+            if physics and cycle_us
+            else ""
+        )
+        lines.append(
+            f"- pepper lockstep ≥ {TARGET_LOCKSTEP_FACTOR:.0f}× real time at 12 ms: {lockstep[best]:.1f}× "
+            f"(`{best}`){ceiling}, {_verdict(lockstep[best] >= TARGET_LOCKSTEP_FACTOR)}."
+        )
+    return lines or ["(nothing measured)"]
+
+
 def plot(report: dict[str, Any], folder: Path) -> list[Path]:
     """``performance-dof.png`` and ``performance-pairs.png`` in ``folder``."""
     import matplotlib
@@ -218,6 +281,10 @@ def markdown(report: dict[str, Any]) -> str:
         "(the *floor*), against other QP backends on the same problems and against TSID and pink on the",
         "same problem, all measured in one run of `taskqp bench` (code: `framework/taskqp/bench/`).",
         "",
+        "## Against the targets (issue 9), this run",
+        "",
+        *_targets(report),
+        "",
         "## Machine and run",
         "",
         f"- {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB; {m['system']}; Python {m['python']}.",
@@ -309,7 +376,7 @@ def markdown(report: dict[str, Any]) -> str:
         lines.append("(not run)")
     lines += [
         "",
-        "Observer training time: not measured yet (no observer training in this install).",
+        'Observer training time: see docs/observer.md ("Training time (measured)").',
         "",
         "## Regenerating",
         "",
