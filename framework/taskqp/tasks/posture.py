@@ -22,12 +22,27 @@ from taskqp.robot.state import RobotState
 from taskqp.tasks.base import Task, TaskConfig
 
 
-@numba.njit("void(f8[:], f8[:], f8[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])", cache=True)
+@numba.njit("void(f8[:], b1[:], f8[:], f8[:], f8[:])", cache=True)
+def _tracked(
+    target: np.ndarray, overridden: np.ndarray, override: np.ndarray, share: np.ndarray, out: np.ndarray
+) -> None:
+    """The target tracked (rad): share · override + (1 − share) · reference where overridden, else the
+    reference (compiled: five numpy calls otherwise)."""
+    for i in range(target.shape[0]):
+        if overridden[i]:
+            out[i] = share[i] * override[i] + (1.0 - share[i]) * target[i]
+        else:
+            out[i] = target[i]
+
+
+@numba.njit("void(f8[:], f8[:], f8[:], f8[:], b1[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])", cache=True)
 def _rows(
     error: np.ndarray,
     v: np.ndarray,
     ref_velocity: np.ndarray,
     ref_acceleration: np.ndarray,
+    overridden: np.ndarray,
+    share: np.ndarray,
     stiffness: float,
     damping: float,
     scale: np.ndarray,
@@ -36,10 +51,12 @@ def _rows(
     b: np.ndarray,
 ) -> None:
     """Task.update's law for J = I, J̇q̇ = 0, one joint at a time (compiled: the same with numpy is ~10
-    small-array calls): ė = q̇ − v_ref (all joints, as Task.update), a* = −K e − D ė + a_ref, b = scale a*."""
+    small-array calls): ė = q̇ − v_ref (all joints, as Task.update), a* = −K e − D ė + a_ref, b = scale a*.
+    The generator's feed-forward weighs like its reference: an overridden joint keeps (1 − share) of it."""
     for i in range(error.shape[0]):
-        error_velocity[i] = v[i] - ref_velocity[i]
-        desired[i] = -stiffness * error[i] - damping * error_velocity[i] + ref_acceleration[i]
+        keep = 1.0 - share[i] if overridden[i] else 1.0
+        error_velocity[i] = v[i] - ref_velocity[i] * keep
+        desired[i] = -stiffness * error[i] - damping * error_velocity[i] + ref_acceleration[i] * keep
         b[i] = scale[i] * desired[i]
 
 
@@ -66,6 +83,7 @@ class PostureTask(Task):
         self.overridden = np.zeros(robot.nv, dtype=bool)  # joints whose reference is overridden
         self._override = np.zeros(robot.nv)  # rad, where overridden
         self._share = np.ones(robot.nv)  # of the override in the tracked target, where overridden
+        self._target_now = np.zeros(robot.nv)  # rad, what compute() tracked
         # A = diag(√w · dim_weight) on the selected joints is constant: written again only when the
         # weight changes (see update).
         self._selected = np.ones(robot.nv) if self.selection is None else self.selection.astype(float)
@@ -95,8 +113,9 @@ class PostureTask(Task):
 
     def tracked(self) -> np.ndarray:
         """The target the task tracks now: the override where set, the reference elsewhere (rad)."""
-        mixed = self._share * self._override + (1.0 - self._share) * self.target
-        return np.where(self.overridden, mixed, self.target)
+        out = np.empty_like(self.target)
+        _tracked(self.target, self.overridden, self._override, self._share, out)
+        return out
 
     def set_target(self, target: dict[str, float] | np.ndarray) -> None:
         """Write the reference: a full vector (rad, joint order) or a partial mapping by joint name."""
@@ -107,9 +126,8 @@ class PostureTask(Task):
             self.target[:] = target
 
     def compute(self, state: RobotState) -> None:
-        np.subtract(state.q, self.target, out=self.error)
-        if np.count_nonzero(self.overridden):  # not .any(): its Python wrapper costs 3×
-            self.error[:] = state.q - self.tracked()
+        _tracked(self.target, self.overridden, self._override, self._share, self._target_now)
+        np.subtract(state.q, self._target_now, out=self.error)
         self.jacobian[:] = self._identity  # J = I (the last update may have masked it); J̇q̇ = 0
 
     def update(self, state: RobotState) -> None:
@@ -123,16 +141,13 @@ class PostureTask(Task):
             self.A[:] = np.diag(self._scale * self._selected)
             self._rows_of = (id(self.A), self.weight)
             self.rows_version += 1
-        v_ref, a_ref = self.ref_velocity, self.ref_acceleration
-        if np.count_nonzero(self.overridden):
-            # The generator's feed-forward weighs like its reference: an overridden joint loses its speed.
-            keep = np.where(self.overridden, 1.0 - self._share, 1.0)
-            v_ref, a_ref = v_ref * keep, a_ref * keep
         _rows(
             self.error,
             state.v,
-            v_ref,
-            a_ref,
+            self.ref_velocity,
+            self.ref_acceleration,
+            self.overridden,
+            self._share,
             self.stiffness,
             self.damping,
             self._scale,
