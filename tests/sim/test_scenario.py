@@ -167,3 +167,28 @@ def test_person_back_scenario_blocks_the_opening_arm() -> None:
     assert set(contacts) & {"l_wrist", "l_gripper", "LForeArm"}, contacts
     assert np.linalg.norm(sum(contacts.values())) > 1.0  # N: the back pushes the hand back
     assert robot.encoders()[joint("LShoulderRoll")] < 1.0  # blocked, though commanded to 1.5 rad
+
+
+def test_a_pressing_hand_lets_go_at_its_end_even_when_the_arm_came_back_at_it() -> None:
+    """A pressing hand (stiffness) pushes the forearm outwards while the shoulder is commanded inwards,
+    into the hand: at the push's end the arm is past the hand's anchor. The hand must let go then; the
+    last touch of a scenario used to leave its last force applied to the end of the run."""
+    touch = Touch(
+        link="LForeArm", point=(0.06, 0, 0), force=(0, 10, 0), onset=0.2, duration=0.6, ramp=0.05, stiffness=400
+    )
+    robot = SimRobot(load_robot_module("pepper"), CONFIG, scenario=Scenario(touches=[touch]))
+    roll = robot.joint_names.index("LShoulderRoll")
+    q = robot.default_q.copy()
+    q[roll] = 0.6
+    while robot.time < touch.onset:
+        robot.step(q)
+    q[roll] = 0.25  # inwards (−y at the forearm), against the push
+    while robot.time < touch.end - 0.05:
+        robot.step(q)
+        assert robot.truth().external  # pressing all along
+    while robot.time < touch.end + robot.control_dt:
+        robot.step(q)
+    for _ in range(round(1.0 / robot.control_dt)):
+        robot.step(q)
+        assert robot.truth().external == {}, f"still pushed at {robot.time:.3f} s"
+    assert not robot.mj_data.xfrc_applied.any()

@@ -126,7 +126,7 @@ class SimRobot:
         while self._pending and self._pending[0][0] <= due:
             target = self._pending.popleft()[1]
         self._set_reference_ramp((target - self._ref) / self.control_dt)
-        if self._touches:
+        if self._touches or self.mj_data.xfrc_applied.any():  # and once after the last, to clear it
             self._apply_touches(self.time + 0.5 * self.control_dt)
         mujoco.mj_step(self.mj_model, self.mj_data, self._nstep)
         self._ref = target

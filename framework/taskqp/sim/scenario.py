@@ -69,12 +69,15 @@ class Touch(BaseModel):
     ) -> np.ndarray:
         """(force, torque about the body's COM) in world, as ``xfrc_applied`` takes them, at time ``t``;
         ``anchor``: with ``stiffness``, where the point was at onset (m, world)."""
+        scale = self.scale(t)
+        if scale == 0.0:  # before the onset, and after the end: a pressing hand has let go too
+            return np.zeros(6)
         point = self.point_in_world(data, body)
-        force = self.scale(t) * np.asarray(self.force)
+        force = scale * np.asarray(self.force)
         if self.stiffness is not None and anchor is not None:
             magnitude = float(np.linalg.norm(self.force))
             direction = np.asarray(self.force) / magnitude if magnitude > 0 else np.zeros(3)
-            pressed = self.scale(t) * magnitude / self.stiffness - float((point - anchor) @ direction)
+            pressed = scale * magnitude / self.stiffness - float((point - anchor) @ direction)
             force = self.stiffness * max(pressed, 0.0) * direction
         return np.concatenate([force, np.cross(point - data.xipos[body], force)])
 
