@@ -174,7 +174,13 @@ def test_a_pressing_hand_lets_go_at_its_end_even_when_the_arm_came_back_at_it() 
     into the hand: at the push's end the arm is past the hand's anchor. The hand must let go then; the
     last touch of a scenario used to leave its last force applied to the end of the run."""
     touch = Touch(
-        link="LForeArm", point=(0.06, 0, 0), force=(0, 10, 0), onset=0.2, duration=0.6, ramp=0.05, stiffness=400
+        link="LForeArm",
+        point=(0.06, 0, 0),
+        force=(0, 10, 0),
+        onset=0.2,
+        duration=0.6,
+        ramp=0.05,
+        stiffness=400,
     )
     robot = SimRobot(load_robot_module("pepper"), CONFIG, scenario=Scenario(touches=[touch]))
     roll = robot.joint_names.index("LShoulderRoll")
