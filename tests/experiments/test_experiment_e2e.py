@@ -45,6 +45,8 @@ def test_stop_on_contact_short(tmp_path: Path, env: dict[str, str]) -> None:
         if run["condition"] == "observer off":  # the arm opens from 1.5 s and reaches the back
             assert 1.8 < m["first_contact_s"] < 3.0 and m["peak_contact_N"] > 3.0
             assert m["detection_delay_ms"] is None  # no observer: no detection figure
+        if run["condition"] == "learned observer":  # it stops the arm at the back: a detection
+            assert m["detection_delay_ms"] is not None and m["detection_delay_ms"] < 200.0
     aggregate = document["aggregate"]["pitch 0.8"]["observer off"]
     assert aggregate["peak_contact_N"] == next(
         r["metrics"]["peak_contact_N"]

@@ -137,7 +137,10 @@ def measure(exp: ExperimentConfig, log: dict[str, np.ndarray], scenario: Scenari
         torque, travel = push_kinematics(robot, log, pushes, exp.monitored)
         sim = SimConfig.load(default_sim_config(exp.controller["robot"]))
         compliance = np.array([1.0 / sim.actuators.for_joint(j).kp for j in exp.monitored])  # rad/(N·m)
-        metrics.update(push_metrics(log, settings, pushes, torque, travel, compliance))
+        measured = push_metrics(log, settings, pushes, torque, travel, compliance)
+        if not pushes:  # only what push-free motion tells; the detection figures are the contact's
+            measured = {k: measured[k] for k in ("free_minutes", "false_detections", "false_per_min")}
+        metrics.update(measured)
     return metrics
 
 
