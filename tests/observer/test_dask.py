@@ -78,7 +78,9 @@ def test_dask_training_uses_both_workers_and_matches_local_training(
                 np.testing.assert_allclose(a.coef, b.coef, rtol=1e-6, atol=1e-9)
                 assert a.intercept == pytest.approx(b.intercept, abs=1e-9)
             else:  # distributed quantile sketch: other bins, an equally good fit
-                assert a.booster is not None and a.booster.num_boosted_rounds() == 50
+                assert a.booster is not None and b.booster is not None
+                rounds = a.booster.num_boosted_rounds()
+                assert rounds == b.booster.num_boosted_rounds() == a.hyper["n_estimators"]
                 assert rmse["dask"] <= 1.1 * rmse["local"], (kind, joint, rmse)
             assert rmse["dask"] < 0.5 * _rmse(eps), (kind, joint, rmse)
 
