@@ -85,6 +85,19 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
                 f"{100 * _value(document, case, condition, 'direction_correct'):.1f} % (target ≥ 95 %); "
                 f"push impulse stiff arm ÷ {condition}: {ratio:.2f}× (target ≥ 2×)"
             )
+    elif name == "threshold_calibration":
+        (case,) = [c.name for c in exp.cases]
+        budget = 0.5  # false detections per minute: half the issue's bound, for the spread between seeds
+        for kind in dict.fromkeys(p.get("kind", "xgboost") for c in exp.conditions for p in c.plugins):
+            rates = sorted(
+                (p.get("delta_deg", 2.5), _value(document, case, c.name, "false_per_min"))
+                for c in exp.conditions
+                for p in c.plugins
+                if p.get("type") == exp.observer and p.get("kind", "xgboost") == kind
+            )
+            within = [delta for delta, rate in rates if rate <= budget]
+            lowest = f"{min(within)}°" if within else "none of those tried"
+            lines.append(f"- **{kind}**: lowest δ with at most {budget:g} false alarms a minute: {lowest}")
     elif name == "release_transition":
         (case,) = [c.name for c in exp.cases]
         abrupt = next((c.name for c in exp.conditions if "abrupt" in c.name), None)
@@ -178,6 +191,15 @@ What the metrics mean:
 - *release* (from the compliance plugin's `phase.<joint>` log columns): per contact episode, from its
   last contact sample to 0.25 s after the joint is handed back, the peak |q̈_d|, the peak step-to-step
   change of q̈_d and the peak |q̇_d|; medians over episodes.
+
+What bounds the figures (read off the tables below): in `stop_on_contact` the peak force is the
+impact itself (*contact to peak force*), and the shoulder roll's actuator reaches its effort limit
+before any residual can cross δ (*contact to actuator saturation* against *detection delay*): no
+reaction to a detection can lower that peak, and a stop at K_c = 0 holds q_d where it was, past the
+back, so the arm presses on at the limit. Yielding (Table I's gains) is what lowers the final force
+and the impulse. In `guided_compliance` a push of 5–20 N in a random direction often loads no joint
+by kp·δ (*pushes within reach*): a threshold on the tracking error cannot see it, whatever the model;
+the observer's share of the pushes within reach is the figure that speaks of the observer.
 
 Regenerate this page (about {minutes} minutes on 2 cores): `python -m taskqp.experiment.docs --seeds 5`.
 """

@@ -4,8 +4,8 @@
 # (what a hand would press with against a rigid arm), for 0.5–1 s, at random times, links and directions
 # (uniform on the sphere). The observer: the shipped `xgboost+history` models (the paper's boosted trees
 # with history features, `models: pepper`) at δ = 2.0°, the lowest threshold of etc/experiments/
-# threshold_calibration.yaml (this motion on other seeds, no pushes) with at most 1 false alarm per
-# minute (0.3 measured; docs/experiments.md). Conditions: compliance with the dwell-and-blend release,
+# threshold_calibration.yaml (this motion on other seeds, no pushes) with at most 0.5 false alarms a
+# minute, half the bound of the issue for the spread between seeds (0.3 measured; docs/experiments.md). Conditions: compliance with the dwell-and-blend release,
 # compliance switching straight back (the paper's abrupt release), the paper's own observer (xgboost,
 # 2.5°), the raw threshold (ε_exp = 0, the baseline) at the same δ, and the stiff arm (no compliance).
 description: guided by touch — random set-points, scripted pushes, compliance against a stiff arm

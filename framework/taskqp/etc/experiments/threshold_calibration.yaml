@@ -1,7 +1,8 @@
 # How the experiments' thresholds are chosen: the motion of guided_compliance.yaml on seeds it never uses
 # (random_posture seed 1000 + run), with no push and no contact, through each observer at several δ;
 # the table gives false detections per minute of that motion. guided_compliance uses the lowest δ with
-# at most 1 per minute. `taskqp experiment threshold_calibration --seeds 5`.
+# at most 0.5 a minute (half the issue's bound of 1, for the spread between seeds).
+# `taskqp experiment threshold_calibration --seeds 5`.
 description: threshold calibration — the guided motion without pushes, false detections against δ
 duration: 40.0  # s per run
 controller:
