@@ -105,10 +105,9 @@ def test_plot_globs_and_errors(tmp_path: Path, env: dict[str, str]) -> None:
 def test_experiment_errors_are_one_line(tmp_path: Path, env: dict[str, str]) -> None:
     unknown = taskqp("experiment", "nope", env=env)
     assert unknown.returncode == 2 and "Traceback" not in unknown.stderr
-    assert (
-        "no experiment named 'nope' (known: guided_compliance, release_transition, stop_on_contact;"
-        in unknown.stderr
-    )
+    shipped = ", ".join(sorted(f.stem for f in Path("etc/experiments").glob("*.yaml")))
+    assert "stop_on_contact" in shipped
+    assert f"no experiment named 'nope' (known: {shipped};" in unknown.stderr
     broken = yaml.safe_load(Path("etc/experiments/guided_compliance.yaml").read_text())
     broken["conditions"][0]["plugins"][1]["gains"] = {"LShoulderPitch": {"K_c": -1, "K_v": 0}}
     path = tmp_path / "broken.yaml"
