@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-FAMILIES = ("--families", "xgboost", "linear+xgboost")  # the paper's, and the beyond-paper one
 DEFAULT_DURATION = {"guided_compliance": 30.0}  # s per run; others: the experiment's own
 
 
@@ -63,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         exp = exp.model_copy(update={"duration": duration})
     out = Path(args.out)
     if args.retrain:
-        trained = retrain(out / "retrain", args.retrain_duration, args.workers)
+        trained = retrain(out / "retrain", args.retrain_duration, args.workers, model_families(exp))
         exp = exp.model_copy(
             update={k: _with_models(getattr(exp, k), trained) for k in ("cases", "conditions")}
         )
@@ -93,9 +92,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def retrain(root: Path, duration: float, workers: int) -> Path:
+def model_families(exp: Any) -> list[str]:
+    """The model families the experiment's observers load from model files (``models:`` set)."""
+    plugins = [p for v in (*exp.cases, *exp.conditions) for p in v.plugins]
+    observers = [p for p in plugins if p.get("type") == "contact_observer" and p.get("models")]
+    kinds = [p.get("kind", "xgboost") for p in observers]
+    return list(dict.fromkeys(kinds))
+
+
+def retrain(root: Path, duration: float, workers: int, families: list[str]) -> Path:
     """Collect ``duration`` s of free motion with ``workers`` robots and train the paper's models (and
-    linear+xgboost) on it, through the ``taskqp observer`` commands; returns the model directory."""
+    the other ``families``) on it, through the ``taskqp observer`` commands; returns the model
+    directory."""
     import subprocess
 
     from taskqp.errors import ConfigError
@@ -104,9 +112,10 @@ def retrain(root: Path, duration: float, workers: int) -> Path:
         raise ConfigError(f"{root} exists: remove it or choose another --out")
     data, trained = root / "data", root / "models"
     observer = [sys.executable, "-m", "taskqp.cli", "observer"]
+    train = ["--families", *dict.fromkeys(["xgboost", *families])]  # the paper's, and what is used
     steps = [
         [*observer, "collect", "--out", str(data), "--duration", str(duration), "--workers", str(workers)],
-        [*observer, "train", str(data), "--out", str(trained), "--paper-defaults", "--no-figures", *FAMILIES],
+        [*observer, "train", str(data), "--out", str(trained), "--paper-defaults", "--no-figures", *train],
     ]
     for step in steps:
         code = subprocess.run(step).returncode  # progress bar and lines go straight to the terminal
