@@ -382,7 +382,7 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         "```sh",
         "pip install -e '.[bench]'",
-        "taskqp bench --out out/bench --docs docs/performance.md    # ~15 min; --quick: < 3 min",
+        "taskqp bench --out out/bench --docs docs/performance.md    # ~5 min; --quick: < 3 min",
         "```",
         "",
     ]
