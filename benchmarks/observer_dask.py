@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from distributed import Client, LocalCluster
+from distributed import Client, LocalCluster, wait
 
 from taskqp_plugins.observer import dataset, distributed, models, train
 from taskqp_plugins.observer.features import (
@@ -55,6 +55,7 @@ def main() -> None:
         ):
             t0 = time.perf_counter()
             X, Y, _ = distributed.arrays(client, data, manifest, names, joints, offset)
+            wait([X, Y])  # persisted: the features are computed on the workers now
             t1 = time.perf_counter()
             for i, joint in enumerate(joints):
                 features = card.models[joint].features
