@@ -110,6 +110,7 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
     run = subprocess.Popen([TASKQP, "run", str(config)], stderr=subprocess.DEVNULL)
     try:
         _wait_for(lambda: bool(states) and states[-1].last_applied_seq > 200, 180, "200 commands applied")
+        killed_at = states[-1].seq  # the robot may be a little further: this counts more cycles, not fewer
         run.kill()
         run.wait(10)
         time.sleep(0.5)
@@ -118,10 +119,12 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
         watcher.close()
         if run.poll() is None:
             run.kill()
+    # Held within 3 cycles of the kill: counted from the kill, not from the last command (a controller
+    # starved by a loaded machine may have sent its last one a few cycles before being killed).
     last = states[-1].last_applied_seq
     first_after = next(s for s in states if s.last_applied_seq == last)  # the state after the last command
     first_held = next(s for s in states if s.seq > first_after.seq and s.holding)
-    assert first_held.seq - first_after.seq <= 3, (first_after.seq, first_held.seq)
+    assert first_held.seq - max(killed_at, first_after.seq) <= 3, (killed_at, first_after.seq, first_held.seq)
     assert all(s.holding for s in states if s.seq >= first_held.seq)
     model = load_robot("pepper")
     q = np.array([s.q for s in states])
@@ -181,10 +184,13 @@ def test_dropped_delayed_duplicated_reordered_messages_are_never_acted_on_when_s
     assert all(b > a for a, b in itertools.pairwise(seqs))  # never an older or repeated state
     assert min(relay.faults.values()) > 5, relay.faults
     # Robot side: every command applied answered one of the 3 newest states; stale ones were refused.
+    # A command applied at the tick that published state s answers one of s − 3 … s − 1. The watcher may
+    # miss states (DROP, on a loaded machine): a change seen between a and b happened at some s in
+    # (a, b].
     changes = [(a, b) for a, b in itertools.pairwise(truth) if b.last_applied_seq != a.last_applied_seq]
     assert len(changes) > 200
-    for _, state in changes:
-        assert state.seq - p.COMMAND_WINDOW <= state.last_applied_seq < state.seq, state
+    for before, state in changes:
+        assert before.seq + 1 - p.COMMAND_WINDOW <= state.last_applied_seq < state.seq, (before, state)
     reasons = truth[-1].counters.reasons
     assert reasons["duplicate"] > 0 and reasons["stale"] > 0, reasons
     assert truth[-1].counters.refused == reasons["duplicate"] + reasons["stale"], reasons

@@ -21,7 +21,10 @@ from tests.sim.rawclient import KEYS, LAYOUT
 from tests.sim.relay import FaultyRelay
 
 JOINTS = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]
-DURATION = 40.0  # s of control
+STEPS = 3333  # 40 s of control at least, and on until the observer has judged JUDGED steps
+JUDGED = 1000  # steps with a residual and no hold-off (on a loaded machine the link is irregular more often)
+MAX_STEPS = 15000  # 180 s
+OFFSET = 2  # the shipped card's latency_cycles (1) + 1
 # Runs of states cut (the controller waits, the robot holds then watchdog-holds at 40 × 12 ms) and of
 # commands cut (the controller goes on, the robot holds the last one: the arm falls behind, then
 # catches up), each once every 300 messages, lengths in turn.
@@ -76,12 +79,21 @@ def test_no_phantom_contact_from_gaps_and_every_residual_pairs_a_command_with_it
     log_path = tmp_path / "log.parquet"
     try:
         ctrl = Controller(_config(relay.endpoint), log_path=str(log_path))
-        ctrl.run(DURATION)
+        judged = 0
+
+        def count(done: int) -> None:
+            nonlocal judged
+            judged += done > OFFSET and not ctrl.datastore.get("contact_observer.held_off", np.ndarray)
+
+        def enough() -> bool:
+            return ctrl.iteration >= MAX_STEPS or (ctrl.iteration >= STEPS and judged >= JUDGED)
+
+        ctrl.run(None, should_stop=enough, on_step=count)
     finally:
         relay.close()
         sub.undeclare()
         watcher.close()
-    assert len(truths) > DURATION / 0.012 / 2
+    assert len(truths) > STEPS / 2
     touched = [t.seq for t in truths if t.contacts]
     assert not touched, f"the arm touched something at cycles {touched[:10]}: not free motion"
     assert min(relay.faults.values()) > 0 and all(relay.cut.values()), relay.faults
@@ -101,14 +113,13 @@ def test_no_phantom_contact_from_gaps_and_every_residual_pairs_a_command_with_it
     assert len(after_cut_states) >= 8 and len(after_cut_commands) >= 8
     assert held_off[after_cut_states].all() and held_off[after_cut_commands].all()
 
-    offset = 2  # the shipped card's latency_cycles (1) + 1
     judged = np.flatnonzero(~held_off)
-    judged = judged[judged >= offset]  # warm-up: nothing to pair yet
-    assert len(judged) > 0.25 * len(seq), f"observer judged only {len(judged)} of {len(seq)} steps"
+    judged = judged[judged >= OFFSET]  # warm-up: nothing to pair yet
+    assert len(judged) >= JUDGED, f"observer judged only {len(judged)} of {len(seq)} steps"
     for joint in JOINTS:
         eps, q_d, q = col[f"contact_observer.eps.{joint}"], col[f"q_d.{joint}"], col[f"q.{joint}"]
         # The reading of state k answers the command sent for state k − offset, which must exist.
-        answered = np.array([row.get(s - offset, -1) for s in seq[judged]])
+        answered = np.array([row.get(s - OFFSET, -1) for s in seq[judged]])
         assert (answered >= 0).all(), seq[judged][answered < 0][:10]
         assert np.allclose(eps[judged], q_d[answered] - q[judged], atol=1e-12, rtol=0), joint
         r = col[f"contact_observer.r.{joint}"]

@@ -231,43 +231,45 @@ def test_realtime_clock_and_watchdog(spawn_robot: Spawn, connect: Connect) -> No
 def test_live_touch_from_the_cli(spawn_robot: Spawn, connect: Connect) -> None:
     proc = spawn_robot("--realtime")
     interface, sensors = connect(proc)
+    states: list[p.StateMsg] = []
+    watcher = open_session("controller", endpoint=proc.endpoint)
+    layout = p.JointLayout(JOINTS)
+    sub = watcher.declare_subscriber(
+        p.Keys("pepper").state, lambda s: states.append(p.decode_state(layout, s.payload.to_bytes()))
+    )
     for _ in range(30):  # no command: the robot holds its start posture
         sensors = interface.read()
     before = sensors.q.copy()
     taskqp = str(Path(sys.executable).with_name("taskqp"))
+    port = ["--port", str(proc.port), "--timeout", "60"]  # s: a loaded machine
     bad = subprocess.run(
-        [taskqp, "touch", "Nose", "--force", "0", "0", "1", "--duration", "1", "--port", str(proc.port)],
+        [taskqp, "touch", "Nose", "--force", "0", "0", "1", "--duration", "1", *port],
         capture_output=True,
         text=True,
-        timeout=30,
+        timeout=120,
     )
     assert bad.returncode == 2 and bad.stderr.startswith("taskqp: error: unknown link 'Nose'"), bad.stderr
+    force = ["--force", "10", "0", "0", "--duration", "1.0"]
     done = subprocess.run(
-        [
-            taskqp,
-            "touch",
-            "LForeArm",
-            "--force",
-            "10",
-            "0",
-            "0",
-            "--duration",
-            "1.0",
-            "--port",
-            str(proc.port),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=30,
+        [taskqp, "touch", "LForeArm", *force, *port], capture_output=True, text=True, timeout=120
     )
-    assert done.returncode == 0, done.stderr
-    for _ in range(25):
-        sensors = interface.read()
+    assert done.returncode == 0 and "touch taken by taskqp/pepper at cycle" in done.stdout, done.stderr
+    try:
+        # 25 cycles into the push (it lasts 83): counted from the state that counts it, not from now
+        taken = next(s.seq for s in states if s.counters.touches == 1)
+        deadline = time.monotonic() + 60
+        while states[-1].seq < taken + 25:
+            assert time.monotonic() < deadline, "the robot stopped publishing"
+            time.sleep(0.01)
+    finally:
+        sub.undeclare()
+        watcher.close()
+    pushed = next(s for s in states if s.seq >= taken + 25)
     joint, sign = _largest_joint_torque(
         "LForeArm", np.array([10.0, 0, 0]), dict(zip(JOINTS, before, strict=True))
     )
     i = JOINTS.index(joint)
-    assert sign * (sensors.q[i] - before[i]) > 1 * DEG
+    assert sign * (pushed.q[i] - before[i]) > 1 * DEG
 
 
 def test_mismatched_controllers_are_refused_at_start(spawn_robot: Spawn, connect: Connect) -> None:
@@ -285,7 +287,7 @@ def test_info_reply_describes_the_robot(spawn_robot: Spawn) -> None:
     proc = spawn_robot("--realtime")
     session = open_session("controller", endpoint=proc.endpoint)
     try:
-        info = query_info(session, p.Keys("pepper"), 10.0)
+        info = query_info(session, p.Keys("pepper"), 120.0)  # a robot process starting on a loaded machine
         assert info is not None
         assert (info.robot, info.joints, info.control_dt, info.clock) == ("pepper", JOINTS, DT, "realtime")
         assert "LForeArm" in info.links and info.watchdog_cycles == 25
@@ -294,7 +296,10 @@ def test_info_reply_describes_the_robot(spawn_robot: Spawn) -> None:
         sub = session.declare_subscriber(
             p.Keys("pepper").truth, lambda s: truths.append(s.payload.to_bytes())
         )
-        time.sleep(0.3)
+        deadline = time.monotonic() + 60
+        while not truths:  # the first truth once the robot has seen the subscriber
+            assert time.monotonic() < deadline, "no truth within 60 s"
+            time.sleep(0.01)
         sub.undeclare()
     finally:
         session.close()
@@ -597,7 +602,8 @@ def test_record_without_rendering_says_so_and_serves_on(tmp_path: Path) -> None:
     )
     try:
         robot = load_robot("pepper")
-        config = ZenohInterface.Config(type="zenoh", endpoint=f"tcp/127.0.0.1:{port}")
+        # a robot process starting on a loaded machine takes more than the 10 s default
+        config = ZenohInterface.Config(type="zenoh", endpoint=f"tcp/127.0.0.1:{port}", connect_timeout=120)
         interface = ZenohInterface(config, robot.joint_names, DT, robot)
         sensors = interface.start(robot.default_q)
         zeros = np.zeros(robot.nv)

@@ -97,7 +97,9 @@ def add_touch_command(subparsers: Any) -> None:
     touch.add_argument("--robot", default="pepper", help="key prefix taskqp/<robot>/ (default pepper)")
     touch.add_argument("--zenoh-config", help="Zenoh JSON5 file (default: loopback)")
     touch.add_argument("--port", type=int, help="the robot process's port")
-    touch.add_argument("--timeout", type=float, default=3.0, help="s to wait for the robot (default 3)")
+    touch.add_argument(
+        "--timeout", type=float, default=3.0, help="s to wait for the robot to answer and take it (default 3)"
+    )
     touch.set_defaults(func=_cmd_touch)
 
 
@@ -187,19 +189,42 @@ def _cmd_touch(args: argparse.Namespace) -> int:
             raise ConfigError(
                 f"unknown link {args.link!r} (robot {info.robot!r} has: {', '.join(info.links)})"
             )
-        # A touch answers a state the robot published (docs/protocol.md): take the newest.
+        layout = p.JointLayout(info.joints)
         deadline = time.monotonic() + args.timeout
-        while (sample := states.try_recv()) is None:
-            if time.monotonic() > deadline:
-                raise InterfaceError(f"no state on {keys.state} within {args.timeout} s")
-            time.sleep(0.005)
-        state = p.decode_state(p.JointLayout(info.joints), sample.payload.to_bytes())
+
+        def newest(after: int) -> p.StateMsg:
+            while True:
+                sample = states.try_recv()
+                if sample is not None:
+                    state = p.decode_state(layout, sample.payload.to_bytes())
+                    if state.seq > after or state.lockstep:  # a lockstep robot may wait: it republishes
+                        return state
+                if time.monotonic() > deadline:
+                    raise InterfaceError(f"no state on {keys.state} within {args.timeout} s")
+                time.sleep(0.005)
+
         publisher = session.declare_publisher(
             keys.touch, express=True, congestion_control=zenoh.CongestionControl.BLOCK
         )
+        # A touch answers a state the robot published (docs/protocol.md): the newest, then the robot's
+        # counters say whether it took it (which also means the sample has left before we close).
+        state = newest(-1)
+        before = state.counters
         publisher.put(p.encode_touch(msg, state.seq, state.stamp))
-        time.sleep(0.05)  # let the sample leave before the session closes
+        while True:
+            state = newest(state.seq)
+            c = state.counters
+            if c.touches > before.touches:
+                break
+            if c.touches_refused > before.touches_refused:
+                raise InterfaceError(
+                    f"the robot process on {keys.prefix} refused the touch (its log says why; a touch "
+                    f"must answer one of its newest {p.TOUCH_WINDOW} states)"
+                )
     finally:
         session.close()
-    print(f"touch sent to {keys.prefix}: {args.link} {args.force} N at {args.point} m for {args.duration} s")
+    print(
+        f"touch taken by {keys.prefix} at cycle {state.seq}: {args.link} {args.force} N at {args.point} m "
+        f"for {args.duration} s"
+    )
     return 0
