@@ -74,15 +74,16 @@ def test_start_resets_the_failure_counters_and_the_solver() -> None:
 
 
 def robot_says(proc: sim.RobotProc, text: str, times: int) -> bool:
-    """Whether the robot process has printed ``text`` (e.g. "controller left") ``times`` times within 5 s."""
-    deadline = time.monotonic() + 5.0
+    """Whether the robot process has printed ``text`` (e.g. "controller left") ``times`` times within 30 s."""
+    deadline = time.monotonic() + 30.0
     while proc.output().count(text) < times and time.monotonic() < deadline:
         time.sleep(0.05)
     return proc.output().count(text) == times
 
 
 def zenoh_controller(proc: sim.RobotProc, **extra: Any) -> Controller:
-    interface = {"type": "zenoh", "endpoint": proc.endpoint, "timeout": 0.5}
+    # connect_timeout: a robot process starting on a loaded machine takes more than the 10 s default
+    interface = {"type": "zenoh", "endpoint": proc.endpoint, "timeout": 0.5, "connect_timeout": 120}
     return Controller(ControllerConfig.model_validate({**MOTION, "interface": interface, **extra}))
 
 

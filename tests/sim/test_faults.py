@@ -110,7 +110,7 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
     run = subprocess.Popen([TASKQP, "run", str(config)], stderr=subprocess.DEVNULL)
     try:
         _wait_for(lambda: bool(states) and states[-1].last_applied_seq > 200, 180, "200 commands applied")
-        killed_at = states[-1].seq  # the robot may be a little further: this counts more cycles, not fewer
+        killed_ns = time.monotonic_ns()  # the robot stamps its states on the same clock (send_ns)
         run.kill()
         run.wait(10)
         time.sleep(0.5)
@@ -119,12 +119,14 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
         watcher.close()
         if run.poll() is None:
             run.kill()
-    # Held within 3 cycles of the kill: counted from the kill, not from the last command (a controller
-    # starved by a loaded machine may have sent its last one a few cycles before being killed).
+    # Held within 3 cycles of the kill: counted from the robot's first cycle after it (by the states'
+    # send time), not from the last command, which a controller starved by a loaded machine may have
+    # sent some cycles before being killed.
     last = states[-1].last_applied_seq
     first_after = next(s for s in states if s.last_applied_seq == last)  # the state after the last command
     first_held = next(s for s in states if s.seq > first_after.seq and s.holding)
-    assert first_held.seq - max(killed_at, first_after.seq) <= 3, (killed_at, first_after.seq, first_held.seq)
+    killed = 1 + max(s.seq for s in states if s.send_ns <= killed_ns)  # the first cycle after the kill
+    assert first_held.seq - max(killed, first_after.seq) <= 3, (killed, first_after.seq, first_held.seq)
     assert all(s.holding for s in states if s.seq >= first_held.seq)
     model = load_robot("pepper")
     q = np.array([s.q for s in states])

@@ -174,7 +174,11 @@ class ZenohInterface(RobotInterface):
         """Remember ``sensors`` for the log, with the ground truth of the same cycle when asked."""
         self._last = sensors
         if self.cfg.truth:
-            self._truth = self._truth_for(sensors.seq, truth_wait)
+            # A lockstep robot waits for our answer anyway: wait for its truth as long as for a state
+            # (on a loaded machine it can come more than 50 ms after the state).
+            assert self.info is not None
+            wait = max(truth_wait, self.cfg.timeout) if self.info.clock == "lockstep" else truth_wait
+            self._truth = self._truth_for(sensors.seq, wait)
         return sensors
 
     def _truth_for(self, seq: int, wait: float) -> p.TruthMsg | None:
