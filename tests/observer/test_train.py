@@ -24,6 +24,9 @@ def test_folds_keep_episodes_whole_and_balanced() -> None:
     assert set(f) == {0, 1, 2, 3} and np.all(np.diff(f) >= 0)
     short = folds(np.zeros(10, int))  # one episode: contiguous row blocks
     assert list(short) == [0, 0, 0, 1, 1, 2, 2, 2, 3, 3]
+    # one episode longer than a fold (as after drops early in a run): row blocks, no fold left empty
+    long = folds(np.repeat([0, 1, 2, 3, 4], [120, 100, 20, 60, 700]))
+    assert np.bincount(long).tolist() == [250, 250, 250, 250] and np.all(np.diff(long) >= 0)
 
 
 def test_error_stats_on_known_residuals() -> None:

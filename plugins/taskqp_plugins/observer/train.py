@@ -100,15 +100,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 # -- cross-validation ------------------------------------------------------------------------------
 def folds(episode: np.ndarray, k: int = FOLDS) -> np.ndarray:
-    """Fold id per row: whole episodes, contiguous, balanced by rows (row blocks if too few episodes)."""
+    """Fold id per row: whole episodes, contiguous, balanced by rows; contiguous row blocks when whole
+    episodes cannot fill every fold (fewer than k, or one longer than a fold)."""
     n = len(episode)
+    blocks = np.minimum(np.arange(n) * k // max(n, 1), k - 1)
     starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
     if len(starts) < k:
-        return np.minimum(np.arange(n) * k // max(n, 1), k - 1)
-    bounds = np.r_[starts, n]
-    sizes = np.diff(bounds)
-    fold_of_episode = np.minimum(np.cumsum(sizes) - sizes / 2, n - 1) * k // n
-    return np.repeat(fold_of_episode.astype(int), sizes)
+        return blocks
+    sizes = np.diff(np.r_[starts, n])
+    fold_of_episode = (np.minimum(np.cumsum(sizes) - sizes / 2, n - 1) * k // n).astype(int)
+    if len(np.unique(fold_of_episode)) < k:  # an empty fold would validate on nothing
+        return blocks
+    return np.repeat(fold_of_episode, sizes)
 
 
 def error_stats(residual: np.ndarray, delta: float) -> dict[str, float]:
