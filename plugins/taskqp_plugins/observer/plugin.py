@@ -16,7 +16,8 @@ it) — breaks the pairing: the commands kept before it answer no reading after 
 on a held reference the model never saw, then caught up. The observer then publishes nothing (ε,
 ε_exp, r at 0, as at start) until ``offset`` regular cycles pair again, and flags no contact
 (``held_off``) until the link has been regular for as many cycles as the gap lasted, and at least
-``settle_cycles``: the longer the arm was off its commands, the longer its catching up.
+``settle_cycles``: the longer the arm was off its commands, the longer its catching up (a further gap
+meanwhile never shortens the wait).
 
 ``kind: raw`` is the raw-threshold baseline (ε_exp = 0) and needs no model directory. ``models`` is a
 directory, or the name of a model set shipped with the package (``models: pepper``: trained by
@@ -192,8 +193,9 @@ class ContactObserver(Plugin):
     def after(self, ctrl: Controller) -> None:
         if self._gap(ctrl):
             self.gaps += 1
+            # A gap during a hold-off does not shorten it: the arm may still be catching up.
+            self._hold = max(self.cfg.settle_cycles, self._seq - self._regular_seq, self._hold - self._run)
             self._run = 0
-            self._hold = max(self.cfg.settle_cycles, self._seq - self._regular_seq)
             for a in (self.residual, self.eps, self.eps_expected):
                 a[:] = 0.0
             self.contact[:] = False
