@@ -114,6 +114,23 @@ def test_zero_gains_stop_the_arm_where_it_is_commanded() -> None:
     assert abs(q_free[-1] - 0.2) < 0.02 and abs(q_stop[-1] - 0.2) > 0.3
 
 
+def test_a_stiffer_hold_stops_the_arm_sooner() -> None:
+    """compliance ``stiffness``: the posture gain on held joints; K_c = K_v = 0 then brakes the joint with
+    2√k of damping instead of the task's, so q_d coasts less far past the contact."""
+    zero = {j: {"K_c": 0, "K_v": 0} for j in ARM}
+    coasts = []
+    for stiffness in (None, 400.0):
+        stop = {"type": "compliance", "dwell": None, "gains": zero, "stiffness": stiffness}
+        probe = run([SEQUENCE, stop], seconds=1.6)
+        t = np.arange(len(probe.rows)) * DT
+        pitch = robot("pepper").joint_index("LShoulderPitch")
+        onset = int(np.searchsorted(t, CONTACT[0])) + 1
+        q_d = probe.series("q_d")[:, pitch]
+        coasts.append(float(np.max(np.abs(q_d[onset:] - q_d[onset]))))  # rad
+    # critical damping from v: the joint coasts v / D; D = 2√20 ≈ 8.9 against 2√400 = 40 (4.5× shorter)
+    assert coasts[0] > 0.02 and coasts[1] < coasts[0] / 3.0, coasts
+
+
 @pytest.mark.parametrize("generator", ["sequence", "random"])
 def test_target_ownership_does_not_depend_on_plugin_order(generator: str) -> None:
     """The generator writes the reference, compliance overrides: either YAML order, the same motion;

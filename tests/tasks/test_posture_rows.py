@@ -47,3 +47,33 @@ def test_rows_equal_the_generic_update(params: dict) -> None:
             np.testing.assert_allclose(
                 getattr(fast, name), getattr(generic, name), rtol=1e-13, atol=1e-13, err_msg=name
             )
+
+
+def test_an_override_with_its_own_stiffness_uses_it_on_its_joints_only() -> None:
+    """override(..., stiffness=k): a* = −k e − 2√k ė on the overridden joints, the task's law elsewhere,
+    and the task's again once released."""
+    model = robot("pepper")
+    task = PostureTask(PostureConfig(type="posture", stiffness=10.0), model)
+    state = RobotState(model)
+    rng = np.random.default_rng(2)
+    state.update(model.random_configuration(rng), rng.normal(size=model.nv))
+    held = np.array([model.joint_index("LShoulderRoll"), model.joint_index("LElbowRoll")])
+    values = rng.normal(size=2)
+    task.override(held, values, 1.0, stiffness=400.0)
+    task.update(state)
+    error, rate = state.q - task.tracked(), state.v
+    expected = -10.0 * error - 2.0 * np.sqrt(10.0) * rate
+    expected[held] = -400.0 * error[held] - 40.0 * rate[held]
+    np.testing.assert_allclose(task.desired_acceleration, expected, rtol=1e-13, atol=1e-12)
+    task.override(held, values, 1.0)  # no stiffness: the task's own
+    task.update(state)
+    np.testing.assert_allclose(
+        task.desired_acceleration[held], -10.0 * error[held] - 2.0 * np.sqrt(10.0) * rate[held], rtol=1e-13
+    )
+    task.override(held, values, 1.0, stiffness=400.0)
+    task.release(held)
+    task.update(state)
+    error = state.q - task.tracked()
+    np.testing.assert_allclose(
+        task.desired_acceleration, -10.0 * error - 2.0 * np.sqrt(10.0) * rate, rtol=1e-13, atol=1e-12
+    )

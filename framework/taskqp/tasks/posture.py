@@ -35,7 +35,10 @@ def _tracked(
             out[i] = target[i]
 
 
-@numba.njit("void(f8[:], f8[:], f8[:], f8[:], b1[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])", cache=True)
+@numba.njit(
+    "void(f8[:], f8[:], f8[:], f8[:], b1[:], f8[:], f8[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])",
+    cache=True,
+)
 def _rows(
     error: np.ndarray,
     v: np.ndarray,
@@ -43,6 +46,8 @@ def _rows(
     ref_acceleration: np.ndarray,
     overridden: np.ndarray,
     share: np.ndarray,
+    override_stiffness: np.ndarray,
+    override_damping: np.ndarray,
     stiffness: float,
     damping: float,
     scale: np.ndarray,
@@ -52,11 +57,16 @@ def _rows(
 ) -> None:
     """Task.update's law for J = I, J̇q̇ = 0, one joint at a time (compiled: the same with numpy is ~10
     small-array calls): ė = q̇ − v_ref (all joints, as Task.update), a* = −K e − D ė + a_ref, b = scale a*.
-    The generator's feed-forward weighs like its reference: an overridden joint keeps (1 − share) of it."""
+    The generator's feed-forward weighs like its reference: an overridden joint keeps (1 − share) of it;
+    an override with its own gain (≥ 0) uses it in place of the task's."""
     for i in range(error.shape[0]):
-        keep = 1.0 - share[i] if overridden[i] else 1.0
+        k, d, keep = stiffness, damping, 1.0
+        if overridden[i]:
+            keep = 1.0 - share[i]
+            if override_stiffness[i] >= 0.0:
+                k, d = override_stiffness[i], override_damping[i]
         error_velocity[i] = v[i] - ref_velocity[i] * keep
-        desired[i] = -stiffness * error[i] - damping * error_velocity[i] + ref_acceleration[i] * keep
+        desired[i] = -k * error[i] - d * error_velocity[i] + ref_acceleration[i] * keep
         b[i] = scale[i] * desired[i]
 
 
@@ -83,6 +93,8 @@ class PostureTask(Task):
         self.overridden = np.zeros(robot.nv, dtype=bool)  # joints whose reference is overridden
         self._override = np.zeros(robot.nv)  # rad, where overridden
         self._share = np.ones(robot.nv)  # of the override in the tracked target, where overridden
+        self._override_stiffness = np.full(robot.nv, -1.0)  # 1/s², where overridden; < 0: the task's
+        self._override_damping = np.zeros(robot.nv)  # 1/s, with it
         self._target_now = np.zeros(robot.nv)  # rad, what compute() tracked
         # A = diag(√w · dim_weight) on the selected joints is constant: written again only when the
         # weight changes (see update).
@@ -98,13 +110,22 @@ class PostureTask(Task):
         self.target[~self._given] = state.q[~self._given]
         self.overridden[:] = False
 
-    def override(self, indices: np.ndarray, values: np.ndarray, share: np.ndarray | float = 1.0) -> None:
-        """Track share · values + (1 − share) · reference (rad) on the joints ``indices``, until released.
+    def override(
+        self,
+        indices: np.ndarray,
+        values: np.ndarray,
+        share: np.ndarray | float = 1.0,
+        stiffness: float | None = None,
+    ) -> None:
+        """Track share · values + (1 − share) · reference (rad) on the joints ``indices``, until released;
+        with ``stiffness`` (1/s², critically damped) in place of the task's on those joints.
 
         The mix is taken when the task is computed, so it follows a reference written after this call.
         """
         self._override[indices] = values
         self._share[indices] = share
+        self._override_stiffness[indices] = -1.0 if stiffness is None else stiffness
+        self._override_damping[indices] = 0.0 if stiffness is None else 2.0 * math.sqrt(stiffness)
         self.overridden[indices] = True
 
     def release(self, indices: np.ndarray) -> None:
@@ -148,6 +169,8 @@ class PostureTask(Task):
             self.ref_acceleration,
             self.overridden,
             self._share,
+            self._override_stiffness,
+            self._override_damping,
             self.stiffness,
             self.damping,
             self._scale,

@@ -52,6 +52,9 @@ class ComplianceConfig(PluginConfig):
     gains: dict[str, JointGains] = Field(default_factory=table_i)  # complied joints; all K 0: stop
     dwell: NonNegative | None = 0.3  # s a joint keeps its target after its last contact; None: forever
     blend: NonNegative = 0.5  # s to blend back to the reference after the dwell; 0: switch at once
+    # 1/s², the posture task's gain on a joint while this plugin holds it (critically damped): how fast
+    # the arm follows Eq. 1's target, or stops; None: the task's own
+    stiffness: NonNegative | None = None
 
 
 FREE, CONTACT, DWELL, BLEND = 0, 1, 2, 3  # per-joint phase, logged as <name>.phase.<joint>
@@ -127,7 +130,7 @@ class Compliance(Plugin):
         share = np.ones(len(idx))
         share[in_blend] = 1.0 - smoothstep((since[in_blend] - dwell) / blend)
         engaged = self.phase != FREE
-        self.task.override(idx[engaged], self.held[engaged], share[engaged])
+        self.task.override(idx[engaged], self.held[engaged], share[engaged], self.cfg.stiffness)
         self.task.release(idx[~engaged])
 
     def log_values(self) -> dict[str, float]:
