@@ -4,12 +4,14 @@ metrics.json per seed and aggregated, taken from the truth columns of the logs w
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
+import pytest
 import yaml
 
 TASKQP = [sys.executable, "-m", "taskqp.cli"]
@@ -25,10 +27,20 @@ def truth_sum(log: Path, kind: str) -> np.ndarray:
     return np.nansum([table[c].to_numpy() for c in columns], axis=0)  # NaN: a truth that did not arrive
 
 
-def test_stop_on_contact_short(tmp_path: Path, env: dict[str, str]) -> None:
-    result = taskqp("experiment", "stop_on_contact", "--duration", "3.2", "--out", str(tmp_path), env=env)
+@pytest.fixture(scope="module")
+def stop_on_contact(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """One short run of the shipped first experiment (15 robot processes), for the tests that read it."""
+    out = tmp_path_factory.mktemp("stop_on_contact")
+    result = taskqp(
+        "experiment", "stop_on_contact", "--duration", "3.2", "--out", str(out), env=dict(os.environ)
+    )
     assert result.returncode == 0, result.stderr
-    assert "| pitch 0.8 | observer off |" in result.stdout
+    return out, result.stdout
+
+
+def test_stop_on_contact_short(stop_on_contact: tuple[Path, str]) -> None:
+    tmp_path, stdout = stop_on_contact
+    assert "| pitch 0.8 | observer off |" in stdout
     document = json.loads((tmp_path / "metrics.json").read_text())
     assert len(document["runs"]) == 3 * 5 and document["seeds"] == 1
     for run in document["runs"]:
@@ -87,10 +99,10 @@ def test_guided_compliance_short_two_seeds(tmp_path: Path, env: dict[str, str]) 
     )
 
 
-def test_plot_globs_and_errors(tmp_path: Path, env: dict[str, str]) -> None:
-    run = taskqp("experiment", "stop_on_contact", "--duration", "1.0", "--out", str(tmp_path), env=env)
-    assert run.returncode == 0, run.stderr
-    log = tmp_path / "seed-0" / "pitch_0.8" / "raw_threshold" / "log.parquet"
+def test_plot_globs_and_errors(
+    stop_on_contact: tuple[Path, str], tmp_path: Path, env: dict[str, str]
+) -> None:
+    log = stop_on_contact[0] / "seed-0" / "pitch_0.8" / "raw_threshold" / "log.parquet"
     out = tmp_path / "r.png"
     result = taskqp("plot", str(log), "contact_observer.r.*", "q_d.LShoulderRoll", "--out", str(out), env=env)
     assert result.returncode == 0, result.stderr
