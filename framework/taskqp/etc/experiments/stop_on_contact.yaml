@@ -5,7 +5,8 @@
 # compliance law at K_c = K_v = 0 (stop on contact), held until the end (dwell: null): the paper's
 # learned observer (XGBoost, shipped: `models: pepper`), the beyond-paper xgboost+history at
 # guided_compliance's δ = 2.0°, and the raw threshold (ε_exp = 0) as the baseline; and the learned
-# observer with Table I's gains (the arm yields).
+# observer with Table I's gains (the arm yields). The stops hold the joints with a stiffness of 100 1/s²
+# (damping 20 1/s) rather than the task's 4: q_d coasts ~2° past the detection, not ~10°.
 description: stop on contact with a person's back, at several shoulder pitch targets
 duration: 5.0  # s
 scenario: ../scenarios/person_back.yaml
@@ -46,6 +47,7 @@ conditions:
       - {type: contact_observer, models: pepper}
       - type: compliance
         dwell: null
+        stiffness: 100.0  # 1/s²: brake the held joints
         gains:
           LShoulderPitch: {K_c: 0, K_v: 0}
           LShoulderRoll: {K_c: 0, K_v: 0}
@@ -56,6 +58,7 @@ conditions:
       - {type: contact_observer, kind: xgboost+history, models: pepper, delta_deg: 2.0}
       - type: compliance
         dwell: null
+        stiffness: 100.0  # 1/s²: brake the held joints
         gains:
           LShoulderPitch: {K_c: 0, K_v: 0}
           LShoulderRoll: {K_c: 0, K_v: 0}
@@ -70,6 +73,7 @@ conditions:
       - {type: contact_observer, kind: raw}
       - type: compliance
         dwell: null
+        stiffness: 100.0  # 1/s²: brake the held joints
         gains:
           LShoulderPitch: {K_c: 0, K_v: 0}
           LShoulderRoll: {K_c: 0, K_v: 0}
