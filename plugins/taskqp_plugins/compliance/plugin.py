@@ -5,14 +5,15 @@ task's reference is overridden by
 
     q_target(t) = q_d(t−1) − K_c r + K_v q̇_d(t−1)
 
-built on the *desired* state (the measured q would let the gravity sag accumulate into the target).
-K_c = K_v = 0 stops the joint where it is commanded: stop on contact. ``stiffness`` sets the posture
-task's gain on the joints held (critically damped): how fast they follow the target, or brake. The paper switched back at once
-when the flag dropped; here a joint keeps its last target for ``dwell`` s after its last flagged step,
-then blends back to the generator's (moving) reference over ``blend`` s with a quintic smoothstep
-(zero slope and curvature at both ends), and is released. The plugin reads the observer's keys that
-were published after the previous step's QP, so its position in the YAML does not matter; nor does
-the generator's: it writes the reference, this plugin only overrides (see ``tasks/posture.py``).
+built on the *desired* state (the measured q would let the gravity sag accumulate into the target). K_c
+= K_v = 0 stops the joint where it is commanded: stop on contact. ``stiffness`` sets the posture task's
+gain on the joints held (critically damped): how fast they follow the target, or brake. The paper
+switched back at once when the flag dropped; here a joint keeps its last target for ``dwell`` s after
+its last flagged step, then blends back to the generator's (moving) reference over ``blend`` s with a
+quintic smoothstep (zero slope and curvature at both ends), and is released. The plugin reads the
+observer's keys that were published after the previous step's QP, so its position in the YAML does not
+matter; nor does the generator's: it writes the reference, this plugin only overrides (see
+``tasks/posture.py``).
 """
 
 from __future__ import annotations
