@@ -65,8 +65,16 @@ def test_an_override_with_its_own_stiffness_uses_it_on_its_joints_only() -> None
     expected = -10.0 * error - 2.0 * np.sqrt(10.0) * rate
     expected[held] = -400.0 * error[held] - 40.0 * rate[held]
     np.testing.assert_allclose(task.desired_acceleration, expected, rtol=1e-13, atol=1e-12)
+    task.override(held, values, 0.25, stiffness=400.0)  # blending back: the gains mix as the target
+    task.update(state)
+    error = state.q - task.tracked()
+    k, d = 0.25 * 400.0 + 0.75 * 10.0, 0.25 * 40.0 + 0.75 * 2.0 * np.sqrt(10.0)
+    np.testing.assert_allclose(
+        task.desired_acceleration[held], -k * error[held] - d * rate[held], rtol=1e-13, atol=1e-12
+    )
     task.override(held, values, 1.0)  # no stiffness: the task's own
     task.update(state)
+    error = state.q - task.tracked()
     np.testing.assert_allclose(
         task.desired_acceleration[held], -10.0 * error[held] - 2.0 * np.sqrt(10.0) * rate[held], rtol=1e-13
     )

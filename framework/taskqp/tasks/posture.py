@@ -58,13 +58,14 @@ def _rows(
     """Task.update's law for J = I, J̇q̇ = 0, one joint at a time (compiled: the same with numpy is ~10
     small-array calls): ė = q̇ − v_ref (all joints, as Task.update), a* = −K e − D ė + a_ref, b = scale a*.
     The generator's feed-forward weighs like its reference: an overridden joint keeps (1 − share) of it;
-    an override with its own gain (≥ 0) uses it in place of the task's."""
+    an override with its own gain (≥ 0) weighs it with the task's by the same share."""
     for i in range(error.shape[0]):
         k, d, keep = stiffness, damping, 1.0
         if overridden[i]:
             keep = 1.0 - share[i]
-            if override_stiffness[i] >= 0.0:
-                k, d = override_stiffness[i], override_damping[i]
+            if override_stiffness[i] >= 0.0:  # its gains weigh like its target: no jump at release
+                k = share[i] * override_stiffness[i] + keep * stiffness
+                d = share[i] * override_damping[i] + keep * damping
         error_velocity[i] = v[i] - ref_velocity[i] * keep
         desired[i] = -k * error[i] - d * error_velocity[i] + ref_acceleration[i] * keep
         b[i] = scale[i] * desired[i]
@@ -118,7 +119,8 @@ class PostureTask(Task):
         stiffness: float | None = None,
     ) -> None:
         """Track share · values + (1 − share) · reference (rad) on the joints ``indices``, until released;
-        with ``stiffness`` (1/s², critically damped) in place of the task's on those joints.
+        with ``stiffness`` (1/s², critically damped) in place of the task's on those joints, mixed with
+        the task's by ``share`` as the target is.
 
         The mix is taken when the task is computed, so it follows a reference written after this call.
         """
