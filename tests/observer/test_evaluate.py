@@ -91,6 +91,9 @@ def test_report_has_the_issue_schema_for_every_method(report: Path) -> None:
     raw, paper = rep["methods"]["raw"], rep["methods"]["xgboost"]
     # the learned model explains the free-motion error the raw threshold mistakes for contact
     assert paper["fp_rate"]["any"] < raw["fp_rate"]["any"]
+    # the spread threshold is never below δ: the same residuals flag at most as often as at δ alone
+    spread, fixed = rep["methods"]["xgboost+history"], rep["methods"]["xgboost+history fixed δ"]
+    assert all(spread["fp_rate"][k] <= fixed["fp_rate"][k] for k in (*JOINTS, "any"))
     assert (report / "report-1deg.json").is_file()
     md = (report / "report.md").read_text()
     assert "boosted trees (paper)" in md and "chance" in md

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+import xgboost as xgb
 
 from taskqp.config import ControllerConfig
 from taskqp.controller import Controller
@@ -90,6 +91,53 @@ def test_observer_in_the_loop_publishes_what_the_models_say(trained: Path, tmp_p
         assert np.array_equal(flag == 1.0, np.abs(r) >= np.radians(2.5))
         # the model explains most of the free-motion error
         assert np.std(r[offset:]) < 0.6 * np.std(eps[offset:])
+
+
+def test_spread_threshold_is_the_card_s_in_the_loop(trained: Path, tmp_path: Path) -> None:
+    """xgboost+history flags at max(δ, κ · spread) of the command each reading answers; spread: false
+    flags at δ."""
+    port = free_loopback_port()
+    robot = subprocess.Popen(
+        [sys.executable, "-m", "taskqp.sim.process", "pepper", "--port", str(port)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.STDOUT,
+    )
+    delta = np.radians(0.3)  # small enough that the spread raises it on part of the motion
+    try:
+        config = _config(
+            {"models": str(trained), "kind": "xgboost+history", "delta_deg": 0.3},
+            {"type": "zenoh", "robot": "pepper", "endpoint": f"tcp/127.0.0.1:{port}"},
+        )
+        ctrl = Controller(config, log_path=str(tmp_path / "log.parquet"))
+        ctrl.run(3.0)
+    finally:
+        robot.terminate()
+        robot.wait(10)
+    log = pq.read_table(tmp_path / "log.parquet")
+    card, fitted = models.load(trained / "xgboost+history")
+    offset, arm = card.latency_cycles + 1, card.arm_joints
+    frame = {"episode": np.zeros(log.num_rows, int)}
+    for kind in ("q_d", "qdot_d", "qddot_d", "tau_d", "q"):
+        frame |= {f"{kind}.{j}": np.asarray(log[f"{kind}.{j}"]) for j in arm}
+    raised = 0
+    for joint in JOINTS:
+        m = fitted[joint]
+        assert m.spread is not None and m.spread_k > 0
+        X = feature_matrix(frame, m.features, arm, card.dt)
+        spread = m.spread.predict(xgb.DMatrix(X))  # XGBoost's own predictor: the compiled path matches it
+        expected = np.maximum(delta, m.spread_k * spread)
+        threshold = np.asarray(log[f"contact_observer.delta.{joint}"])
+        assert np.allclose(threshold[offset:], expected[:-offset], atol=1e-6, rtol=0)
+        raised += int(np.sum(threshold > delta))
+        r = np.asarray(log[f"contact_observer.r.{joint}"])
+        flag = np.asarray(log[f"contact_observer.contact.{joint}"])
+        assert np.array_equal(flag[offset:] == 1.0, np.abs(r[offset:]) >= threshold[offset:])
+    assert raised > 0
+    fixed = Controller(
+        _config({"models": str(trained), "kind": "xgboost+history", "delta_deg": 0.3, "spread": False})
+    )
+    fixed.run(0.5)
+    assert np.all(fixed.datastore.get("contact_observer.delta", np.ndarray) == delta)
 
 
 def test_raw_kind_needs_no_models_and_filters_with_a_median() -> None:

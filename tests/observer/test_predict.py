@@ -71,9 +71,16 @@ def test_saved_and_loaded_models_predict_the_same(tmp_path: Path) -> None:
         "delta_deg": 2.5,
         "dataset": {"rows": 5000, "sha256": "0" * 64},
     }
+    fitted["J2"].spread, fitted["J2"].spread_k = models.fit_spread(X[:, :2], np.abs(y)), 2.0
     for kind in ("linear+xgboost", "tree"):  # one family per card
         joint = "J1" if kind == "linear+xgboost" else "J2"
         models.save(tmp_path / kind, {joint: fitted[joint]}, meta | {"joints": [joint]})
         _, loaded = models.load(tmp_path / kind)
         cols = len(fitted[joint].features)
         assert np.array_equal(loaded[joint].predict(X[:, :cols]), fitted[joint].predict(X[:, :cols]))
+    # the spread model rides along (its own file and sha256) and compiles beside ε_exp
+    loaded_j2 = models.load(tmp_path / "tree")[1]["J2"]
+    assert loaded_j2.spread_k == 2.0 and loaded_j2.spread is not None
+    both = models.compile_models([loaded_j2], loaded_j2.features, spread=True).predict(X[:, :2])
+    assert np.max(np.abs(both[:, 1] - fitted["J2"].spread.predict(xgb.DMatrix(X[:, :2])))) < 1e-6
+    assert np.array_equal(models.spread_k([loaded_j2, fitted["J1"]]), [2.0, 0.0])

@@ -12,7 +12,14 @@ import xgboost as xgb
 
 from taskqp_plugins.observer import dataset, models
 from taskqp_plugins.observer.features import feature_matrix
-from taskqp_plugins.observer.train import choose_count, choose_depth, choose_grid, error_stats, folds
+from taskqp_plugins.observer.train import (
+    SPREAD_K,
+    choose_count,
+    choose_depth,
+    choose_grid,
+    error_stats,
+    folds,
+)
 from tests.observer.pipeline import JOINTS, taskqp, train_data, trained_models
 
 
@@ -97,6 +104,15 @@ def test_full_search_writes_models_card_and_figures(
         assert f"{joint}.tau_impulse" in m.features and f"{other}.tau_d_ema" in m.features
         assert f"{other}.tau_impulse" not in m.features
         assert m.hyper == {"n_estimators": 100, "eta": 0.15, "max_depth": 8}
+        # its spread: the held-out |r| of its own cross-validation, learned on the same features
+        assert m.spread is not None and m.spread_k == SPREAD_K and m.spread.num_features() == len(m.features)
+        X = feature_matrix(table, m.features, manifest["arm_joints"], manifest["dt"])
+        spread = m.spread.predict(xgb.DMatrix(X))
+        cv_rmse = math.radians(m.cv["rmse_deg"])  # type: ignore[index]
+        assert 0.2 * cv_rmse < np.mean(spread) < cv_rmse  # a mean |r| is below the RMSE of the same r
+        compiled = models.compile_models([m], m.features, spread=True).predict(X)
+        assert np.max(np.abs(compiled[:, 1] - spread)) < 1e-6
+    assert all(m.spread is None for m in fitted.values())  # the paper's model has none
 
 
 def test_paper_defaults_skip_the_search(tmp_path_factory: pytest.TempPathFactory, tmp_path: Path) -> None:

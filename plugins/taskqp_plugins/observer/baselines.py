@@ -2,7 +2,8 @@
 
 * every trained family (``raw``, ``bias``, ``linear``, ``tree``, ``xgboost``, ``linear+xgboost``,
   ``xgboost+history``):
-  r = ε − ε_exp (rad), contact |r| ≥ δ; a push that raises q makes r negative;
+  r = ε − ε_exp (rad), contact |r| ≥ δ (≥ max(δ, κ · spread) for a family with a spread model, and
+  ``<kind> fixed δ`` the same family at δ alone); a push that raises q makes r negative;
 * the generalized momentum observer (:mod:`.momentum`) fed the simulator's true actuator torque
   (``momentum_oracle``) or a noisy, mis-scaled one (``momentum_noisy``): r ≈ τ_ext (N·m) low-passed,
   contact |r| ≥ θ_j, θ_j the largest |r_j| on the training free motion (the textbook choice) times a
@@ -28,12 +29,16 @@ class Scores:
     unit: str  # "rad" or "N·m"
     direction_sign: float  # sign(r) = direction_sign · sign(τ_ext) when right
     base_threshold: np.ndarray | None = None  # N·m per joint for momentum methods; None: δ itself
+    floor: np.ndarray | None = None  # rad, rows × joints: κ · spread, the threshold where above δ
 
     def threshold(self, delta: float, delta_ref: float) -> np.ndarray:
-        """Per-joint threshold for an evaluation at δ (rad); momentum methods scale θ by δ/δ_ref."""
-        if self.base_threshold is None:
-            return np.full(self.residual.shape[1], delta)
-        return self.base_threshold * (delta / delta_ref)
+        """Threshold per joint (or rows × joints) for an evaluation at δ (rad); momentum methods scale θ
+        by δ/δ_ref."""
+        if self.base_threshold is not None:
+            return self.base_threshold * (delta / delta_ref)
+        if self.floor is not None:
+            return np.maximum(delta, self.floor)
+        return np.full(self.residual.shape[1], delta)
 
     def flags(self, delta: float, delta_ref: float) -> np.ndarray:
         return np.abs(self.residual) >= self.threshold(delta, delta_ref)

@@ -34,7 +34,11 @@ from taskqp_plugins.observer.baselines import MOMENTUM_METHODS, Scores, momentum
 from taskqp_plugins.observer.features import feature_matrix, measurement_offset
 
 SITES = {"l_gripper": "hand", "LForeArm": "forearm", "LBicep": "upper_arm"}
-ORDER = ("raw", "bias", "linear", "tree", "xgboost", "linear+xgboost", "xgboost+history", *MOMENTUM_METHODS)
+FIXED = " fixed δ"  # suffix: a family with a spread model, thresholded at δ alone
+ORDER = (
+    *("raw", "bias", "linear", "tree", "xgboost", "linear+xgboost"),
+    *("xgboost+history" + FIXED, "xgboost+history", *MOMENTUM_METHODS),
+)
 LABELS = {
     "raw": "raw ε threshold",
     "bias": "constant bias",
@@ -42,7 +46,8 @@ LABELS = {
     "tree": "single regression tree",
     "xgboost": "boosted trees (paper)",
     "linear+xgboost": "linear + boosted trees, own history (beyond)",
-    "xgboost+history": "boosted trees, every joint's history (beyond)",
+    "xgboost+history" + FIXED: "boosted trees, every joint's history, δ alone (beyond)",
+    "xgboost+history": "boosted trees, every joint's history, spread threshold (beyond)",
     "momentum_oracle": "momentum observer, true τ (oracle)",
     "momentum_noisy": "momentum observer, noisy τ ×0.8",
 }
@@ -225,7 +230,9 @@ def run(args: argparse.Namespace) -> int:
     union = list(
         dict.fromkeys(n for _, fitted in loaded.values() for j in joints for n in fitted[j].features)
     )
-    compiled = {k: models.compile_models([f[j] for j in joints], union) for k, (_, f) in loaded.items()}
+    chosen = {k: [f[j] for j in joints] for k, (_, f) in loaded.items()}
+    kappa = {k: models.spread_k(m) for k, m in chosen.items()}
+    compiled = {k: models.compile_models(m, union, spread=bool(kappa[k].any())) for k, m in chosen.items()}
     window = max(1, round(args.window / dt))
 
     momentum = None
@@ -253,7 +260,13 @@ def run(args: argparse.Namespace) -> int:
         eps = _stack(table, "eps", joints)
         scores = {"raw": Scores("raw", eps, "rad", -1.0)}
         for family, jm in compiled.items():
-            scores[family] = Scores(family, eps - jm.predict(X), "rad", -1.0)
+            pred, n = jm.predict(X), len(joints)
+            r = eps - pred[:, :n]
+            if kappa[family].any():  # the family's own threshold, and δ alone beside it
+                scores[family + FIXED] = Scores(family + FIXED, r, "rad", -1.0)
+                scores[family] = Scores(family, r, "rad", -1.0, floor=kappa[family] * pred[:, n:])
+            else:
+                scores[family] = Scores(family, r, "rad", -1.0)
         if momentum is not None:
             for family, r in momentum_residuals(momentum, momentum_inputs(table, joints)).items():
                 scores[family] = Scores(family, r, "N·m", 1.0, theta[family])

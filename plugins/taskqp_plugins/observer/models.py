@@ -10,7 +10,10 @@ Families (``kind``), each a fit of ε (rad) on a joint's features x:
 * ``linear+xgboost``: beyond the paper: least squares first, boosted trees on its residual — the linear
   part extrapolates to speeds training never saw, the trees (fed history features) model backlash;
 * ``xgboost+history``: beyond the paper: boosted trees on the paper's features plus the history of
-  every monitored joint (which side of its backlash gap each gear sits on, the demand sustained).
+  every monitored joint (which side of its backlash gap each gear sits on, the demand sustained), and
+  a *spread* model: boosted trees on the same features predicting the |residual| the model itself
+  left on held-out free motion. The threshold is max(δ, κ · spread): δ where free motion is
+  predictable, higher where it is not (a link floating in its backlash gap with gravity balanced).
 
 A model directory holds one family per card: ``MODELS/model_card.json`` (the family ``train`` was
 asked for first, the paper's by default) and ``MODELS/<kind>/model_card.json`` for the others.
@@ -57,6 +60,16 @@ class CVMetrics(BaseModel):
     fp_rate: float  # fraction of validation samples with |ε − ε_exp| ≥ δ
 
 
+class SpreadPart(BaseModel):
+    """The expected free-motion |r| (rad) on the joint's own features: threshold max(δ, k · spread)."""
+
+    model_config = ConfigDict(extra="forbid")
+    file: str  # XGBoost native file, relative to the card
+    sha256: str
+    k: float  # κ, the spread's multiple that the threshold reaches
+    hyper: dict[str, Any] = {}
+
+
 class JointEntry(BaseModel):
     model_config = ConfigDict(extra="forbid")
     kind: Kind
@@ -66,6 +79,7 @@ class JointEntry(BaseModel):
     linear: LinearPart | None = None
     hyper: dict[str, Any] = {}
     cv: CVMetrics | None = None
+    spread: SpreadPart | None = None
 
 
 class DatasetRef(BaseModel):
@@ -98,6 +112,9 @@ class JointModel:
     booster: xgb.Booster | None = None
     hyper: dict[str, Any] = field(default_factory=dict)
     cv: dict[str, float] | None = None
+    spread: xgb.Booster | None = None  # expected |r| (rad) on the same features, see SpreadPart
+    spread_k: float = 0.0
+    spread_hyper: dict[str, Any] = field(default_factory=dict)
 
     def compiled(self) -> JointModels:
         return compile_models([self], self.features)
@@ -117,13 +134,39 @@ class JointModel:
         return out
 
 
-def compile_models(models: Sequence[JointModel], union: Sequence[str]) -> JointModels:
-    """Every model in one compiled evaluator over the union feature row ``union``."""
+def compile_models(
+    models: Sequence[JointModel], union: Sequence[str], *, spread: bool = False
+) -> JointModels:
+    """Every model in one compiled evaluator over the union feature row ``union``: outputs ε_exp per
+    model and, with ``spread``, then the spread per model (rad; 0 for a model without one)."""
     parts: list[tuple[Sequence[str], np.ndarray | None, float, Forest | None]] = [
         (m.features, m.coef, m.intercept, flatten(m.booster) if m.booster is not None else None)
         for m in models
     ]
+    if spread:
+        parts += [(m.features, None, 0.0, flatten(m.spread) if m.spread else None) for m in models]
     return JointModels(union, parts)
+
+
+def spread_k(models: Sequence[JointModel]) -> np.ndarray:
+    """κ per model (0 without a spread model: the threshold is δ)."""
+    return np.array([m.spread_k if m.spread is not None else 0.0 for m in models])
+
+
+SPREAD_N, SPREAD_ETA, SPREAD_DEPTH, SPREAD_MIN_CHILD = 50, 0.1, 6, 20  # min_child_weight: ≥ 20 rows a leaf
+SPREAD_HYPER = {"n_estimators": SPREAD_N, "eta": SPREAD_ETA, "max_depth": SPREAD_DEPTH}
+SPREAD_HYPER["min_child_weight"] = SPREAD_MIN_CHILD
+
+
+def fit_spread(
+    X: np.ndarray, abs_residual: np.ndarray, *, nthread: int = 1, cuts: xgb.QuantileDMatrix | None = None
+) -> xgb.Booster:
+    """The spread model (:data:`SPREAD_HYPER`): boosted trees of |r| (rad: held-out residuals of the
+    joint's own model, so that it learns where free motion is unpredictable, not where it was fitted) on
+    X. Squared error: the conditional mean of |r|, which κ scales."""
+    params = xgb_params(SPREAD_DEPTH, SPREAD_ETA, nthread) | {"min_child_weight": SPREAD_MIN_CHILD}
+    dm = xgb.QuantileDMatrix(X, abs_residual, nthread=nthread, ref=cuts)
+    return xgb.train(params, dm, SPREAD_N)
 
 
 def xgb_params(depth: int, eta: float, nthread: int, seed: int = 0) -> dict[str, Any]:
@@ -212,6 +255,12 @@ def save(directory: str | Path, models: dict[str, JointModel], meta: dict[str, A
             name = f"{joint}.ubj"
             m.booster.save_model(str(directory / name))
             entry |= {"file": name, "sha256": _sha256(directory / name)}
+        if m.spread is not None:
+            name = f"{joint}.spread.ubj"
+            m.spread.save_model(str(directory / name))
+            entry["spread"] = {
+                "file": name, "sha256": _sha256(directory / name), "k": m.spread_k, "hyper": m.spread_hyper
+            }  # fmt: skip
         if m.kind in LINEAR_KINDS:
             coef = [] if m.coef is None else [float(c) for c in m.coef]
             entry["linear"] = {"coef": coef, "intercept": m.intercept}
@@ -262,22 +311,10 @@ def load(directory: str | Path) -> tuple[ModelCard, dict[str, JointModel]]:
         entry = card.models[joint]
         booster = None
         if entry.file is not None:
-            path = directory / entry.file
-            where = {"file": str(path)}
-            if not path.is_file():
-                raise ConfigError(f"model file missing (named by {directory / CARD})", **where)
-            if entry.sha256 is not None and _sha256(path) != entry.sha256:
-                raise ConfigError("model file does not match its sha256 in the card (truncated?)", **where)
-            try:
-                booster = xgb.Booster(model_file=str(path))
-            except xgb.core.XGBoostError as exc:
-                reason = str(exc).strip().splitlines()[0][:200]
-                raise ConfigError(f"not a readable XGBoost model: {reason}", **where) from None
-            if booster.num_features() != len(entry.features):
-                raise ConfigError(
-                    f"the model uses {booster.num_features()} features, the card lists {len(entry.features)}",
-                    **where,
-                )
+            booster = _booster(directory, entry.file, entry.sha256, len(entry.features))
+        spread = None
+        if entry.spread is not None:
+            spread = _booster(directory, entry.spread.file, entry.spread.sha256, len(entry.features))
         lin = entry.linear
         coef = np.asarray(lin.coef) if lin is not None else None
         intercept = lin.intercept if lin is not None else 0.0
@@ -289,8 +326,30 @@ def load(directory: str | Path) -> tuple[ModelCard, dict[str, JointModel]]:
             booster,
             dict(entry.hyper),
             entry.cv.model_dump() if entry.cv is not None else None,
+            spread,
+            entry.spread.k if entry.spread is not None else 0.0,
+            dict(entry.spread.hyper) if entry.spread is not None else {},
         )
     return card, out
+
+
+def _booster(directory: Path, file: str, sha256: str | None, n_features: int) -> xgb.Booster:
+    path = directory / file
+    where = {"file": str(path)}
+    if not path.is_file():
+        raise ConfigError(f"model file missing (named by {directory / CARD})", **where)
+    if sha256 is not None and _sha256(path) != sha256:
+        raise ConfigError("model file does not match its sha256 in the card (truncated?)", **where)
+    try:
+        booster = xgb.Booster(model_file=str(path))
+    except xgb.core.XGBoostError as exc:
+        reason = str(exc).strip().splitlines()[0][:200]
+        raise ConfigError(f"not a readable XGBoost model: {reason}", **where) from None
+    if booster.num_features() != n_features:
+        raise ConfigError(
+            f"the model uses {booster.num_features()} features, the card lists {n_features}", **where
+        )
+    return booster
 
 
 def families(models_dir: str | Path) -> dict[str, Path]:

@@ -5,6 +5,8 @@ Each step, after τ_d is computed (``after``), the plugin feeds what the control
 compiled models (:mod:`.predict`), and keeps it until the encoder reading that answers the command
 arrives, ``offset`` = latency + 1 cycles later. Then ε = q_d − q, r = ε − ε_exp, and contact is
 |r| ≥ δ per joint. Direction is sign(r) (a push that raises q makes r negative), intensity |r|.
+A model with a spread (``xgboost+history``, :mod:`.models`) raises that joint's threshold to
+max(δ, κ · spread) for the commands whose free-motion error it cannot predict (``spread: false``: δ).
 
 With ``median_window`` W > 1 the flag (and the published r) use the median of the last W residuals:
 it rejects isolated spikes but delays a step response by about W/2 cycles (W = 50, the authors' later
@@ -54,6 +56,7 @@ class ContactObserverConfig(PluginConfig):
     median_window: Annotated[int, Field(ge=1, le=500)] = 1  # samples; 1 = no filter
     latency_cycles: Annotated[int, Field(ge=0)] | None = None  # default: the card's; raw: 1
     settle_cycles: Annotated[int, Field(ge=0)] = 10  # least regular cycles after a gap before flagging
+    spread: bool = True  # threshold max(δ, κ · spread) where the card has a spread model; false: δ
 
 
 class ContactObserver(Plugin):
@@ -70,6 +73,7 @@ class ContactObserver(Plugin):
             latency = 1 if config.latency_cycles is None else config.latency_cycles
             self.builder: FeatureBuilder | None = None
             self.compiled: JointModels | None = None
+            self._k: np.ndarray | None = None  # κ per joint when a spread model sets the threshold
             arm: list[str] = []
         else:
             self.joints, latency, arm = self._load(config, controller)
@@ -79,10 +83,12 @@ class ContactObserver(Plugin):
         )
         self._arm = np.array([robot.joint_index(j, loc=("models",)) for j in arm], int)
         n = len(self.joints)
-        self.delta = np.radians(self._thresholds(config.delta_deg))  # rad, per monitored joint
+        self._delta = np.radians(self._thresholds(config.delta_deg))  # rad, δ per monitored joint
+        self.delta = self._delta.copy()  # rad, the threshold of the reading just flagged
         # Ring buffers over the last `offset` commands: q_d and ε_exp of the command each reading answers.
         self._qd_hist = np.zeros((self.offset, n))
         self._exp_hist = np.zeros((self.offset, n))
+        self._thr_hist = np.tile(self._delta, (self.offset, 1))
         self._r_hist = np.zeros((config.median_window, n))
         self.residual = np.zeros(n)  # rad, after the median filter
         self.eps = np.zeros(n)  # rad
@@ -168,7 +174,10 @@ class ContactObserver(Plugin):
             )
         except ValueError as exc:
             raise ConfigError(f"{where}: {exc}", loc=("models",)) from None
-        self.compiled = models.compile_models([fitted[j] for j in joints], union)
+        chosen = [fitted[j] for j in joints]
+        k = models.spread_k(chosen)
+        self._k = k if config.spread and k.any() else None
+        self.compiled = models.compile_models(chosen, union, spread=self._k is not None)
         self.compiled.predict_row(np.zeros(len(union)))  # compile (or load the cache) now, not in the loop
         return joints, card.latency_cycles, list(card.arm_joints)
 
@@ -190,6 +199,8 @@ class ContactObserver(Plugin):
             self.builder.reset()
         for a in (self._qd_hist, self._exp_hist, self._r_hist, self.residual, self.eps, self.eps_expected):
             a[:] = 0.0
+        self._thr_hist[:] = self._delta
+        self.delta[:] = self._delta
         self.contact[:] = False
 
     def _gap(self, ctrl: Controller) -> bool:
@@ -213,12 +224,17 @@ class ContactObserver(Plugin):
                 a[:] = 0.0
             self.contact[:] = False
         k, slot = self._run, self._count % self.offset
+        n = len(self.joints)
+        threshold = self._delta
         if self.builder is not None and self.compiled is not None:
             a = self._arm
             row = self.builder.push(
                 ctrl.q_d[a], ctrl.qdot_d[a], ctrl.qddot_d[a], ctrl.tau_d[a], ctrl.q_measured[a]
             )
-            expected: np.ndarray | float = self.compiled.predict_row(row)
+            out = self.compiled.predict_row(row)
+            expected: np.ndarray | float = out[:n]
+            if self._k is not None:
+                threshold = np.maximum(self._delta, self._k * out[n:])
         else:
             expected = 0.0
         self.held_off[...] = k < self._hold
@@ -231,11 +247,13 @@ class ContactObserver(Plugin):
                 self._r_hist[(k - self.offset) % w] = r
                 r = np.median(self._r_hist[: min(k - self.offset + 1, w)], axis=0)
             self.residual[:] = r
+            self.delta[:] = self._thr_hist[slot]
             np.greater_equal(np.abs(r), self.delta, out=self.contact)
             if self.held_off:
                 self.contact[:] = False
         self._qd_hist[slot] = ctrl.q_d[self._mon]
         self._exp_hist[slot] = expected
+        self._thr_hist[slot] = threshold
         self._count += 1
         self._run += 1
 

@@ -67,6 +67,10 @@ PAPER_FAMILIES = ("xgboost", "linear", "tree", "bias")  # --paper-defaults: the 
 # search train the same model.
 OTHER_HISTORY = ("tau_d_lag4", "tau_d_lag8", "tau_sign_mean", "move_since_reversal", "tau_d_ema")
 HISTORY_N, HISTORY_ETA, HISTORY_DEPTH = 100, 0.15, 8
+# κ of its spread threshold max(δ, κ · spread), chosen on the same validation free motion: the smallest
+# of 2.5, 3, 3.5, 4 that put the any-joint false positives at 1° 3.5× below the paper's model (3× with a
+# margin for the set-to-set spread; 2.73×, 3.18×, 3.67×, 3.98×).
+SPREAD_K = 3.5
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -142,17 +146,22 @@ def cv_fit(
     delta: float,
     *,
     with_train: bool = False,
+    held_out: np.ndarray | None = None,
     **hyper: Any,
 ) -> dict[str, float]:
     """Mean over folds of validation RMSE, MAX and FP rate for one configuration (and the training
-    folds' own, ``train_*``, with ``with_train``)."""
+    folds' own, ``train_*``, with ``with_train``); ``held_out`` receives every row's residual from the
+    fold that did not train on it."""
     rows: list[dict[str, float]] = []
     X = split.X[:, cols]
     if kind in models.TREE_KINDS and "cuts" not in hyper:
         hyper["cuts"] = sketch(split, cols, hyper.get("nthread", 1))
     for tr, va in split.pairs():
         m = models.fit(kind, X[tr], split.y[tr], [names[c] for c in cols], **hyper)
-        row = error_stats(split.y[va] - m.predict_batch(X[va]), delta)
+        residual = split.y[va] - m.predict_batch(X[va])
+        if held_out is not None:
+            held_out[va] = residual
+        row = error_stats(residual, delta)
         if with_train:
             train = error_stats(split.y[tr] - m.predict_batch(X[tr]), delta)
             row |= {f"train_{k}": v for k, v in train.items()}
@@ -399,12 +408,18 @@ def train_joint(
                 }
         if kind in models.TREE_KINDS:  # the final fit bins as the cross-validation did
             kind_hyper["cuts"] = sketch(split, fc, nthread)
+        held_out = np.zeros(len(split.y)) if kind == "xgboost+history" else None
         if kind == "xgboost" and "depth" in analysis:
             cv = analysis["depth"]["sweep"][str(depth)]
         else:
-            cv = cv_fit(split, fc, kind, names, delta, **kind_hyper)
+            cv = cv_fit(split, fc, kind, names, delta, held_out=held_out, **kind_hyper)
         model = final(kind, fc, kind_hyper)
         model.cv = {k: v for k, v in cv.items() if not k.startswith("train_")}
+        if held_out is not None:  # on the search rows: the only ones with held-out residuals
+            model.spread = models.fit_spread(
+                split.X[:, fc], np.abs(held_out), nthread=nthread, cuts=kind_hyper.get("cuts")
+            )
+            model.spread_k, model.spread_hyper = SPREAD_K, dict(models.SPREAD_HYPER)
         fitted[kind] = model
     return fitted, analysis
 
