@@ -69,7 +69,7 @@ OTHER_HISTORY = ("tau_d_lag4", "tau_d_lag8", "tau_sign_mean", "move_since_revers
 HISTORY_N, HISTORY_ETA, HISTORY_DEPTH = 100, 0.15, 8
 # κ of its spread threshold max(δ, κ · spread), chosen on the same validation free motion: the smallest
 # of 2.5, 3, 3.5, 4 that put the any-joint false positives at 1° 3.5× below the paper's model (3× with a
-# margin for the set-to-set spread; 2.73×, 3.18×, 3.67×, 3.98×).
+# margin for the set-to-set spread; 2.75×, 3.20×, 3.56×, 3.82×).
 SPREAD_K = 3.5
 
 
