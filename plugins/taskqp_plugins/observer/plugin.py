@@ -222,6 +222,7 @@ class ContactObserver(Plugin):
             self._run = 0
             for a in (self.residual, self.eps, self.eps_expected):
                 a[:] = 0.0
+            self.delta[:] = self._delta
             self.contact[:] = False
         k, slot = self._run, self._count % self.offset
         n = len(self.joints)

@@ -14,7 +14,8 @@ s-th row (``--search-rows``, said in the output and the card); the final models 
 
 Besides the paper's model every baseline family is fitted on the same features (``linear``, ``tree``,
 ``bias``), and the beyond-the-paper families on those plus history features: ``xgboost+history`` (the
-history of every monitored joint) and ``linear+xgboost`` (the joint's own).
+history of every monitored joint, and its spread model: the held-out |r| of its own cross-validation,
+on the search rows) and ``linear+xgboost`` (the joint's own).
 
 Joints train in parallel (``--jobs``), each XGBoost fit on one thread: OpenMP threads that wait for
 each other at every tree level spin on a shared 2-core machine, where two single-threaded fits side by
