@@ -2,6 +2,7 @@
 # (random_posture seed 1000 + run), with no push and no contact, through each observer at several δ;
 # the table gives false detections per minute of that motion. guided_compliance uses the lowest δ with
 # at most 0.5 a minute (half the issue's bound of 1, for the spread between seeds).
+# xgboost+history flags at max(δ, κ·spread), its shipped spread models' threshold (docs/observer.md).
 # `taskqp experiment threshold_calibration --seeds 5`.
 description: threshold calibration — the guided motion without pushes, false detections against δ
 duration: 40.0  # s per run
@@ -25,6 +26,9 @@ cases:
         margin: 0.1
         seed: 1000  # + the run's seed: motions guided_compliance never plays
 conditions:
+  - name: xgboost+history, 1.2°
+    plugins:
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 1.2}
   - name: xgboost+history, 1.5°
     plugins:
       - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 1.5}
