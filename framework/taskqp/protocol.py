@@ -312,20 +312,14 @@ def state_size(n_joints: int) -> int:
 def encode_state(layout: JointLayout, msg: StateMsg) -> bytes:
     flags = (STATE_HOLDING if msg.holding else 0) | (STATE_LOCKSTEP if msg.lockstep else 0)
     c = msg.counters
-    counts = (c.refused, c.clamped, c.watchdog_holds)
-    after = (c.touches, c.touches_refused, c.missed_cycles)
+    counts = [c.refused, c.clamped, c.watchdog_holds, *map(c.reasons.__getitem__, REFUSALS)]
+    counts += (c.touches, c.touches_refused, c.missed_cycles)
+    if max(counts) > 0xFFFFFFFF:  # rare: saturate only then (this runs every cycle)
+        counts = [_u32(v) for v in counts]
     return b"".join(
         (
             _pack_header(Kind.STATE, layout, msg.seq, msg.stamp, msg.send_ns),
-            STATE_FIXED.pack(
-                *map(_u32, counts),
-                flags,
-                msg.last_applied_seq,
-                msg.round_trip_ns,
-                *(_u32(c.reasons[r]) for r in REFUSALS),
-                *map(_u32, after),
-                0,
-            ),
+            STATE_FIXED.pack(*counts[:3], flags, msg.last_applied_seq, msg.round_trip_ns, *counts[3:], 0),
             _vector(msg.q, layout.n, "state q"),
         )
     )
@@ -368,7 +362,18 @@ def encode_command(layout: JointLayout, msg: CommandMsg) -> bytes:
 
 def decode_command(layout: JointLayout, data: bytes) -> CommandMsg:
     """A command as sent; whether its values are finite is the receiver's safety check."""
-    h = _checked_header(data, Kind.COMMAND, layout, 24 * layout.n)
+    return _command_body(layout, decode_header(data), data)
+
+
+def _command_body(layout: JointLayout, h: Header, data: bytes) -> CommandMsg:
+    """The command of ``data`` whose header ``h`` was decoded (and not yet checked)."""
+    check_header(h, Kind.COMMAND, layout)
+    if len(data) != HEADER.size + 24 * layout.n:
+        raise ProtocolError(
+            f"command message of {len(data)} bytes, {HEADER.size + 24 * layout.n} expected "
+            f"for {layout.n} joints",
+            h.seq,
+        )
     n = layout.n
     block = _read(data, HEADER.size, 3 * n)
     return CommandMsg(h.seq, block[:n], block[n : 2 * n], block[2 * n :], h.stamp, h.send_ns)
@@ -407,8 +412,11 @@ class AcceptanceWindow:
         """Record a state as sent (again, when republished: the round trip counts from the last send)."""
         self._published[seq] = (stamp, send_ns)
         self.newest = max(self.newest, seq)
-        for old in [s for s in self._published if s <= self.newest - self._history]:
-            del self._published[old]
+        # States are published in order of seq, so the oldest entries come first (a scan of all of
+        # them cost ~10 µs a cycle).
+        published, oldest = self._published, self.newest - self._history
+        while (first := next(iter(published))) <= oldest:
+            del published[first]
 
     def _identity(self, header: Header, duplicates: bool) -> ProtocolError | None:
         """Whether ``header`` answers a state published recently: a command one of the newest
@@ -445,8 +453,8 @@ class AcceptanceWindow:
         except ProtocolError as exc:
             return self._refuse(exc)
         try:
-            msg = decode_command(self.layout, payload)
-            if not (np.isfinite(msg.q).all() and np.isfinite(msg.qdot).all() and np.isfinite(msg.tau).all()):
+            msg = _command_body(self.layout, header, payload)
+            if not np.isfinite(msg.q.base).all():  # q, qdot and tau: views of one block
                 raise ProtocolError(f"command {msg.seq} has non-finite values", msg.seq, "non_finite")
         except ProtocolError as exc:
             refused = self._refuse(exc)

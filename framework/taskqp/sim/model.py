@@ -54,13 +54,13 @@ class SimModel:
 
     def link_q(self, qpos: np.ndarray) -> np.ndarray:
         """rad, link angles (motor + gap)."""
-        q = qpos[self.motor_qpos].copy()
+        q = qpos[self.motor_qpos]  # indexing with an array copies
         q[self.gap_joints] += qpos[self.gap_qpos]
         return q
 
     def link_qdot(self, qvel: np.ndarray) -> np.ndarray:
         """rad/s, link velocities."""
-        v = qvel[self.motor_dof].copy()
+        v = qvel[self.motor_dof]
         v[self.gap_joints] += qvel[self.gap_dof]
         return v
 

@@ -81,7 +81,7 @@ class _CommandGate:
         if admission.command is None:
             return admission, None
         q = np.clip(admission.command.q, self.lower, self.upper)
-        if not np.array_equal(q, admission.command.q):
+        if (q != admission.command.q).any():  # finite values (admit refuses others): array_equal's meaning
             self.counters.clamped += 1
         return admission, q
 
@@ -285,14 +285,12 @@ class RobotProcess:
 
     def _take_touches(self) -> None:
         """Admit the touches received (they must answer a published state) and start them now."""
-        with self._drops:
-            overflow, self._touch_overflow = self._touch_overflow, 0
-        self.gate.counters.touches_refused += overflow
-        while True:
-            try:
-                payload = self._touches.get_nowait()
-            except queue.Empty:
-                return
+        if self._touch_overflow:  # read without the lock first: this runs every cycle, touches are rare
+            with self._drops:
+                overflow, self._touch_overflow = self._touch_overflow, 0
+            self.gate.counters.touches_refused += overflow
+        while not self._touches.empty():  # this thread is the only reader
+            payload = self._touches.get_nowait()
             touch = self.gate.window.admit_touch(payload, self.links.names)
             if isinstance(touch, p.ProtocolError):
                 self._say(f"touch refused ({self.gate.counters.touches_refused} so far): {touch}")
