@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -36,6 +37,12 @@ def resident_mib(pid: int | str = "self") -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     return 0.0
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time a process has used (s), from /proc (clock-tick resolution)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _stats(values: list[float], name: str) -> dict[str, float | None]:
@@ -88,7 +95,7 @@ def _run(clock: str, cycles: int, lowlatency: bool) -> dict[str, Any]:
         trips, latencies, sent = [], [], []
         for k in range(WARMUP + cycles):
             if k == WARMUP:
-                t0 = time.perf_counter()
+                t0, cpu0, robot_cpu0 = time.perf_counter(), time.process_time(), cpu_seconds(robot.pid)
             hand.set_target(hand_target(case, start, k * case.timestep))  # type: ignore[attr-defined]
             ctrl.step()
             if k >= WARMUP and ctrl.sensors is not None:
@@ -97,6 +104,7 @@ def _run(clock: str, cycles: int, lowlatency: bool) -> dict[str, Any]:
                 latencies.append(extra.get("latency_ns", -1) / 1e3)
                 sent.append(extra.get("send_ns", 0))
         wall = time.perf_counter() - t0
+        cpu, robot_cpu = time.process_time() - cpu0, cpu_seconds(robot.pid) - robot_cpu0
         result: dict[str, Any] = {
             "clock": clock,
             "lowlatency": lowlatency,
@@ -105,6 +113,9 @@ def _run(clock: str, cycles: int, lowlatency: bool) -> dict[str, Any]:
             "realtime_factor": cycles * case.timestep / wall,
             **_stats(trips, "round_trip"),
             **_stats(latencies, "one_way"),
+            # CPU per cycle, all threads: what the two processes ask of a shared machine's cores
+            "controller_cpu_us": cpu / cycles * 1e6,
+            "robot_cpu_us": robot_cpu / cycles * 1e6,
             "controller_rss_mib": resident_mib(),
             "robot_rss_mib": resident_mib(robot.pid),
             "solver_failures": ctrl.solver_failures,

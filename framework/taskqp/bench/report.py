@@ -346,14 +346,15 @@ def markdown(report: dict[str, Any]) -> str:
             "The `pepper_full` controller against the MuJoCo robot process (`taskqp.sim.process pepper`)",
             "over Zenoh on loopback, 12 ms cycle; each row a fresh pair of processes (µs: median / p99):",
             "",
-            "| clock | cycles/s | real-time factor | round trip | one-way latency | period error | RSS |",
-            "|---|---|---|---|---|---|---|",
+            "| clock | cycles/s | real-time factor | round trip | one-way latency | period error | CPU per cycle "
+            "| RSS |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for label, r in link.items():
             if not isinstance(r, dict):
                 continue
             if "error" in r:
-                lines.append(f"| {label} | {r['error']} | | | | | |")
+                lines.append(f"| {label} | {r['error']} | | | | | | |")
                 continue
             period = (
                 f"{_fmt(r.get('period_error_median_us'))} / {_fmt(r.get('period_error_p99_us'))}"
@@ -364,13 +365,16 @@ def markdown(report: dict[str, Any]) -> str:
                 f"| {label} | {r['cycles_per_s']:.0f} | {r['realtime_factor']:.1f}× | "
                 f"{_fmt(r['round_trip_median_us'])} / {_fmt(r['round_trip_p99_us'])} | "
                 f"{_fmt(r['one_way_median_us'])} / {_fmt(r['one_way_p99_us'])} | {period} | "
+                f"{_fmt(r.get('controller_cpu_us'))} / {_fmt(r.get('robot_cpu_us'))} µs | "
                 f"{r['controller_rss_mib']:.0f} / {r['robot_rss_mib']:.0f} MiB (controller / robot) |"
             )
         lines += [
             "",
             f"`SimRobot.step` alone (12 physics steps, in process): {_fmt(link.get('sim_step_median_us'))} /"
             f" {_fmt(link.get('sim_step_p99_us'))} µs: with the controller's answer overlapping the next",
-            "cycle's physics (protocol.md), a lockstep cycle costs the larger of the two, not their sum.",
+            "cycle's physics (protocol.md), a lockstep cycle costs the larger of the two, not their sum,",
+            "while two free cores run them; CPU per cycle (all threads, controller / robot) is what both",
+            "processes ask of the cores, so on a machine whose cores are busy the cycle tends to their sum.",
         ]
     else:
         lines.append("(not run)")

@@ -89,6 +89,7 @@ class ZenohInterface(RobotInterface):
         # Restartable: a new wake thread, and the robot's current state is new to this run.
         self._closed.clear()
         self._robot_left, self._last_seq, self._skipped = False, -1, 0
+        self._stamps.clear()
         explicit = "endpoint" in self.cfg.model_fields_set or self.cfg.zenoh_config is None
         self._session = open_session(
             "controller", self.cfg.zenoh_config, endpoint=self.cfg.endpoint if explicit else None
@@ -282,9 +283,11 @@ class ZenohInterface(RobotInterface):
         if msg.seq <= self._last_seq:
             return None
         self._last_seq = msg.seq
-        self._stamps[msg.seq] = msg.stamp
-        for old in [s for s in self._stamps if s < msg.seq - p.TOUCH_WINDOW]:
-            del self._stamps[old]
+        stamps = self._stamps
+        stamps[msg.seq] = msg.stamp
+        # seqs only grow between start() or a resume and the next (both clear it): the oldest come first
+        while (first := next(iter(stamps))) < msg.seq - p.TOUCH_WINDOW:
+            del stamps[first]
         c = msg.counters
         extra = {
             "refused": c.refused,

@@ -241,7 +241,8 @@ class RobotProcess:
     # -- the loop ------------------------------------------------------------------------------------
     def _publish(self) -> None:
         r = self.robot
-        self._state = p.StateMsg(r.cycle, r.time, r.encoders(), lockstep=self.options.clock == "lockstep")
+        lockstep = self.options.clock == "lockstep"
+        self._state = p.StateMsg(r.cycle, r.time, r.encoders(), self.gate.counters, lockstep=lockstep)
         self._published = r.cycle  # the newest state sent (lockstep may have simulated one cycle more)
         self._put_state()
         self._last_truth = None
