@@ -346,8 +346,8 @@ def markdown(report: dict[str, Any]) -> str:
             "The `pepper_full` controller against the MuJoCo robot process (`taskqp.sim.process pepper`)",
             "over Zenoh on loopback, 12 ms cycle; each row a fresh pair of processes (µs: median / p99):",
             "",
-            "| clock | cycles/s | real-time factor | round trip | one-way latency | period error | CPU per cycle "
-            "| RSS |",
+            "| clock | cycles/s | real-time factor | round trip | one-way latency | period error "
+            "| CPU per cycle | RSS |",
             "|---|---|---|---|---|---|---|---|",
         ]
         for label, r in link.items():
