@@ -362,11 +362,12 @@ def encode_command(layout: JointLayout, msg: CommandMsg) -> bytes:
 
 def decode_command(layout: JointLayout, data: bytes) -> CommandMsg:
     """A command as sent; whether its values are finite is the receiver's safety check."""
-    return _command_body(layout, decode_header(data), data)
+    return _command_body(layout, decode_header(data), data)[0]
 
 
-def _command_body(layout: JointLayout, h: Header, data: bytes) -> CommandMsg:
-    """The command of ``data`` whose header ``h`` was decoded (and not yet checked)."""
+def _command_body(layout: JointLayout, h: Header, data: bytes) -> tuple[CommandMsg, np.ndarray]:
+    """The command of ``data`` whose header ``h`` was decoded (and not yet checked), and the one
+    array its q, qdot and tau are views of."""
     check_header(h, Kind.COMMAND, layout)
     if len(data) != HEADER.size + 24 * layout.n:
         raise ProtocolError(
@@ -376,7 +377,7 @@ def _command_body(layout: JointLayout, h: Header, data: bytes) -> CommandMsg:
         )
     n = layout.n
     block = _read(data, HEADER.size, 3 * n)
-    return CommandMsg(h.seq, block[:n], block[n : 2 * n], block[2 * n :], h.stamp, h.send_ns)
+    return CommandMsg(h.seq, block[:n], block[n : 2 * n], block[2 * n :], h.stamp, h.send_ns), block
 
 
 @dataclass
@@ -453,8 +454,8 @@ class AcceptanceWindow:
         except ProtocolError as exc:
             return self._refuse(exc)
         try:
-            msg = _command_body(self.layout, header, payload)
-            if not np.isfinite(msg.q.base).all():  # q, qdot and tau: views of one block
+            msg, values = _command_body(self.layout, header, payload)
+            if not np.isfinite(values).all():  # q, qdot and tau at once
                 raise ProtocolError(f"command {msg.seq} has non-finite values", msg.seq, "non_finite")
         except ProtocolError as exc:
             refused = self._refuse(exc)
