@@ -156,8 +156,12 @@ def spread_k(models: Sequence[JointModel]) -> np.ndarray:
 # Small: 20 trees of depth 5 cost ~1 µs a step beside ε_exp's 400 of depth 8 (50 of depth 6: ~10 µs) and
 # placed the threshold as well on validation free motion (3.56× against 3.67× below the paper at 1°).
 SPREAD_N, SPREAD_ETA, SPREAD_DEPTH, SPREAD_MIN_CHILD = 20, 0.25, 5, 20  # min_child_weight: ≥ 20 rows a leaf
-SPREAD_HYPER = {"n_estimators": SPREAD_N, "eta": SPREAD_ETA, "max_depth": SPREAD_DEPTH}
-SPREAD_HYPER["min_child_weight"] = SPREAD_MIN_CHILD
+SPREAD_HYPER = {
+    "n_estimators": SPREAD_N,
+    "eta": SPREAD_ETA,
+    "max_depth": SPREAD_DEPTH,
+    "min_child_weight": SPREAD_MIN_CHILD,
+}
 
 
 def fit_spread(
