@@ -139,6 +139,27 @@ def contact_metrics(log: Columns, s: Settings, effort: np.ndarray | None = None)
     return out
 
 
+def false_detections(log: Columns, s: Settings, spans: Sequence[tuple[int, int]] = ()) -> dict[str, float]:
+    """Flag onsets (any monitored joint) in push-free motion: no push (``spans``, see :func:`windows`),
+    no contact, not within ``settle`` after either, past the warm-up; and the minutes of that motion."""
+    t = np.asarray(log["t"], dtype=float)
+    dt = float(t[1] - t[0])
+    busy = summed(log, "contact", len(t)) > 0.0
+    for start, stop in spans:
+        busy[start : min(len(t), stop + round(s.settle / dt))] = True
+    free = ~busy & (t >= s.warmup)
+    minutes = float(free.sum() * dt / 60.0)
+    out = {"free_minutes": minutes, "false_detections": NAN, "false_per_min": NAN}
+    flagged = flags(log, s)
+    if flagged is not None:
+        anyflag = np.any(flagged, axis=1)
+        rising = np.flatnonzero(anyflag & ~np.concatenate([[False], anyflag[:-1]]))
+        false = int(np.count_nonzero(free[rising]))
+        out["false_detections"] = float(false)
+        out["false_per_min"] = false / minutes if minutes > 0 else NAN
+    return out
+
+
 def push_metrics(
     log: Columns,
     s: Settings,
@@ -172,25 +193,16 @@ def push_metrics(
         if displacement is not None and len(pushes)
         else NAN,
     }
-    busy = summed(log, "contact", len(t)) > 0.0
-    late = round(s.late / dt)
-    for start, stop in spans:
-        busy[start : min(len(t), stop + round(s.settle / dt))] = True
-    free = ~busy & (t >= s.warmup)
-    out["free_minutes"] = float(free.sum() * dt / 60.0)
+    out.update(false_detections(log, s, spans))
     if flagged is None:
-        out.update(detected_share=NAN, detection_delay_ms=NAN, false_detections=NAN)
-        out.update(false_per_min=NAN, direction_correct=NAN)
+        out.update(detected_share=NAN, detection_delay_ms=NAN, direction_correct=NAN)
         return out
+    late = round(s.late / dt)
     anyflag: np.ndarray = np.any(flagged, axis=1)
     first_hits = [np.flatnonzero(anyflag[a : min(len(t), b + late)])[:1] for a, b in spans]
     delays = [float(h[0]) * dt * 1e3 for h in first_hits if h.size]
     out["detected_share"] = len(delays) / len(spans) if spans else NAN
     out["detection_delay_ms"] = float(np.median(delays)) if delays else NAN
-    rising = np.flatnonzero(anyflag & ~np.concatenate([[False], anyflag[:-1]]))
-    false = int(np.count_nonzero(free[rising]))
-    out["false_detections"] = float(false)
-    out["false_per_min"] = false / out["free_minutes"] if out["free_minutes"] > 0 else NAN
     if torque is not None:
         residual = np.stack([np.asarray(log[f"{s.observer}.r.{j}"]) for j in s.monitored], axis=1)
         during = np.zeros(len(t), dtype=bool)

@@ -19,7 +19,14 @@ import yaml
 from taskqp.errors import InterfaceError, TaskqpError
 from taskqp.experiment.child import start_robot_process, stop_robot_process
 from taskqp.experiment.config import ExperimentConfig
-from taskqp.experiment.metrics import PushSpec, Settings, contact_metrics, push_metrics, release_metrics
+from taskqp.experiment.metrics import (
+    PushSpec,
+    Settings,
+    contact_metrics,
+    false_detections,
+    push_metrics,
+    release_metrics,
+)
 from taskqp.sim.scenario import Scenario
 from taskqp.zenoh_config import free_loopback_port
 
@@ -133,14 +140,13 @@ def measure(exp: ExperimentConfig, log: dict[str, np.ndarray], scenario: Scenari
         )
         for touch in sorted(scenario.touches, key=lambda touch: touch.onset)
     ]
-    if pushes or f"{exp.observer}.contact.{exp.monitored[0]}" in log:  # without pushes: false detections
+    if pushes:
         torque, travel = push_kinematics(robot, log, pushes, exp.monitored)
         sim = SimConfig.load(default_sim_config(exp.controller["robot"]))
         compliance = np.array([1.0 / sim.actuators.for_joint(j).kp for j in exp.monitored])  # rad/(N·m)
-        measured = push_metrics(log, settings, pushes, torque, travel, compliance)
-        if not pushes:  # only what push-free motion tells; the detection figures are the contact's
-            measured = {k: measured[k] for k in ("free_minutes", "false_detections", "false_per_min")}
-        metrics.update(measured)
+        metrics.update(push_metrics(log, settings, pushes, torque, travel, compliance))
+    elif f"{exp.observer}.contact.{exp.monitored[0]}" in log:  # no push: what push-free motion tells
+        metrics.update(false_detections(log, settings))
     return metrics
 
 

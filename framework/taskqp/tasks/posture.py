@@ -36,7 +36,7 @@ def _tracked(
 
 
 @numba.njit(
-    "void(f8[:], f8[:], f8[:], f8[:], b1[:], f8[:], f8[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])",
+    "void(f8[:], f8[:], f8[:], f8[:], b1[:], f8[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])",
     cache=True,
 )
 def _rows(
@@ -47,7 +47,6 @@ def _rows(
     overridden: np.ndarray,
     share: np.ndarray,
     override_stiffness: np.ndarray,
-    override_damping: np.ndarray,
     stiffness: float,
     damping: float,
     scale: np.ndarray,
@@ -58,14 +57,14 @@ def _rows(
     """Task.update's law for J = I, J̇q̇ = 0, one joint at a time (compiled: the same with numpy is ~10
     small-array calls): ė = q̇ − v_ref (all joints, as Task.update), a* = −K e − D ė + a_ref, b = scale a*.
     The generator's feed-forward weighs like its reference: an overridden joint keeps (1 − share) of it;
-    an override with its own gain (≥ 0) weighs it with the task's by the same share."""
+    an override with its own gain k (≥ 0, damped by 2√k) weighs it with the task's by the same share."""
     for i in range(error.shape[0]):
         k, d, keep = stiffness, damping, 1.0
         if overridden[i]:
             keep = 1.0 - share[i]
             if override_stiffness[i] >= 0.0:  # its gains weigh like its target: no jump at release
                 k = share[i] * override_stiffness[i] + keep * stiffness
-                d = share[i] * override_damping[i] + keep * damping
+                d = share[i] * 2.0 * math.sqrt(override_stiffness[i]) + keep * damping
         error_velocity[i] = v[i] - ref_velocity[i] * keep
         desired[i] = -k * error[i] - d * error_velocity[i] + ref_acceleration[i] * keep
         b[i] = scale[i] * desired[i]
@@ -95,7 +94,6 @@ class PostureTask(Task):
         self._override = np.zeros(robot.nv)  # rad, where overridden
         self._share = np.ones(robot.nv)  # of the override in the tracked target, where overridden
         self._override_stiffness = np.full(robot.nv, -1.0)  # 1/s², where overridden; < 0: the task's
-        self._override_damping = np.zeros(robot.nv)  # 1/s, with it
         self._target_now = np.zeros(robot.nv)  # rad, what compute() tracked
         # A = diag(√w · dim_weight) on the selected joints is constant: written again only when the
         # weight changes (see update).
@@ -127,7 +125,6 @@ class PostureTask(Task):
         self._override[indices] = values
         self._share[indices] = share
         self._override_stiffness[indices] = -1.0 if stiffness is None else stiffness
-        self._override_damping[indices] = 0.0 if stiffness is None else 2.0 * math.sqrt(stiffness)
         self.overridden[indices] = True
 
     def release(self, indices: np.ndarray) -> None:
@@ -172,7 +169,6 @@ class PostureTask(Task):
             self.overridden,
             self._share,
             self._override_stiffness,
-            self._override_damping,
             self.stiffness,
             self.damping,
             self._scale,
