@@ -67,9 +67,11 @@ def test_ctrl_c_stops_demo_and_robot(tmp_path: Path, env: dict[str, str]) -> Non
         time.sleep(0.05)  # the log opens once the controller has connected
     assert robot_processes(tmp_path), "the demo did not start its robot process"
     (log,) = tmp_path.glob("seed-0/*/*/log.parquet")
-    opened = log.stat().st_size
-    while log.stat().st_size == opened and time.monotonic() < deadline + 120:
-        time.sleep(0.05)  # a first row group (log.flush_every steps) reached the disk: it is stepping
+    # Past Parquet's 4-byte magic (the file can be seen empty, before the writer put it there), a first
+    # row group (log.flush_every steps, or the run's end) reached the disk: it is stepping.
+    opened = max(log.stat().st_size, len(b"PAR1"))
+    while log.stat().st_size <= opened and time.monotonic() < deadline + 120:
+        time.sleep(0.05)
     demo.send_signal(signal.SIGINT)
     _, err = demo.communicate(timeout=30)
     assert demo.returncode == 130, err
