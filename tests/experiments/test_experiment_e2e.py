@@ -14,6 +14,9 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
+from taskqp.experiment.cli import resolve
+from taskqp.experiment.config import ExperimentConfig
+
 TASKQP = [sys.executable, "-m", "taskqp.cli"]
 
 
@@ -82,7 +85,7 @@ def test_guided_compliance_short_two_seeds(tmp_path: Path, env: dict[str, str]) 
     )
     assert result.returncode == 0, result.stderr
     document = json.loads((tmp_path / "metrics.json").read_text())
-    assert len(document["runs"]) == 2 * 5
+    assert len(document["runs"]) == 2 * len(ExperimentConfig.load(resolve("guided_compliance")).conditions)
     by_seed: dict[int, list[float]] = {}
     for run in document["runs"]:
         m = run["metrics"]

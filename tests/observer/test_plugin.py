@@ -93,9 +93,12 @@ def test_observer_in_the_loop_publishes_what_the_models_say(trained: Path, tmp_p
         assert np.std(r[offset:]) < 0.6 * np.std(eps[offset:])
 
 
+SEQUENTIAL = {"delta_deg": 0.1, "kappa": 2.0, "h_deg_s": 0.01}
+
+
 def test_spread_threshold_is_the_card_s_in_the_loop(trained: Path, tmp_path: Path) -> None:
-    """xgboost+history flags at max(δ, κ · spread) of the command each reading answers; spread: false
-    flags at δ."""
+    """xgboost+history flags at max(δ, κ · spread) of the command each reading answers, and its CUSUM
+    test accumulates beyond max(δ_s, κ_s · spread) of the same command; spread: false flags at δ."""
     port = free_loopback_port()
     robot = subprocess.Popen(
         [sys.executable, "-m", "taskqp.sim.process", "pepper", "--port", str(port)],
@@ -105,7 +108,7 @@ def test_spread_threshold_is_the_card_s_in_the_loop(trained: Path, tmp_path: Pat
     delta = np.radians(0.3)  # small enough that the spread raises it on part of the motion
     try:
         config = _config(
-            {"models": str(trained), "kind": "xgboost+history", "delta_deg": 0.3},
+            {"models": str(trained), "kind": "xgboost+history", "delta_deg": 0.3, "sequential": SEQUENTIAL},
             {"type": "zenoh", "robot": "pepper", "endpoint": f"tcp/127.0.0.1:{port}"},
         )
         ctrl = Controller(config, log_path=str(tmp_path / "log.parquet"))
@@ -119,7 +122,7 @@ def test_spread_threshold_is_the_card_s_in_the_loop(trained: Path, tmp_path: Pat
     frame = {"episode": np.zeros(log.num_rows, int)}
     for kind in ("q_d", "qdot_d", "qddot_d", "tau_d", "q"):
         frame |= {f"{kind}.{j}": np.asarray(log[f"{kind}.{j}"]) for j in arm}
-    raised = 0
+    raised = by_test = 0  # samples where the spread raised the threshold; flagged by the test alone
     for joint in JOINTS:
         m = fitted[joint]
         assert m.spread is not None and m.spread_k > 0
@@ -130,9 +133,19 @@ def test_spread_threshold_is_the_card_s_in_the_loop(trained: Path, tmp_path: Pat
         assert np.allclose(threshold[offset:], expected[:-offset], atol=1e-6, rtol=0)
         raised += int(np.sum(threshold > delta))
         r = np.asarray(log[f"contact_observer.r.{joint}"])
+        theta = np.maximum(np.radians(SEQUENTIAL["delta_deg"]), SEQUENTIAL["kappa"] * spread)[:-offset]
+        h, up, down = np.radians(SEQUENTIAL["h_deg_s"]), 0.0, 0.0
+        evidence = np.zeros(log.num_rows)
+        for k in range(offset, log.num_rows):
+            up = min(max(up + (r[k] - theta[k - offset]) * card.dt, 0.0), 2 * h)
+            down = min(max(down + (-r[k] - theta[k - offset]) * card.dt, 0.0), 2 * h)
+            evidence[k] = max(up, down) / h
+        assert np.allclose(np.asarray(log[f"contact_observer.evidence.{joint}"]), evidence, atol=1e-4, rtol=0)
         flag = np.asarray(log[f"contact_observer.contact.{joint}"])
-        assert np.array_equal(flag[offset:] == 1.0, np.abs(r[offset:]) >= threshold[offset:])
-    assert raised > 0
+        by_threshold = np.abs(r[offset:]) >= threshold[offset:]
+        assert np.array_equal(flag[offset:] == 1.0, by_threshold | (evidence[offset:] > 1.0))
+        by_test += int(np.sum(~by_threshold & (evidence[offset:] > 1.0)))
+    assert raised > 0 and by_test > 0
     fixed = Controller(
         _config({"models": str(trained), "kind": "xgboost+history", "delta_deg": 0.3, "spread": False})
     )
@@ -186,6 +199,34 @@ def test_thresholds_per_joint_flag_each_joint_at_its_own() -> None:
     ctrl.stop()
     assert [logged[f"delta.{j}"] for j in ARM] == pytest.approx(delta)
     assert seen.tolist() == [True, False, False, True]  # the moved joints cross 0.05–0.07°, none 40°
+
+
+def test_sequential_test_flags_what_its_cusum_accumulates() -> None:
+    """sequential: S⁺ and S⁻ of every joint follow Page's recurrence on the published r, capped at 2h;
+    a joint is flagged while |r| ≥ δ or its evidence max(S⁺, S⁻)/h exceeds 1. With δ out of reach the
+    moving joints are flagged by the test alone, the still ones never."""
+    seq = {"delta_deg": 0.02, "kappa": 5.0, "h_deg_s": 0.004}
+    ctrl = Controller(_config({"kind": "raw", "joints": list(ARM), "delta_deg": 40.0, "sequential": seq}))
+    ctrl.start()
+    store = ctrl.datastore
+    r, evidence, flags = [], [], []
+    for _ in range(150):
+        ctrl.step()
+        r.append(store.get("contact_observer.residual", np.ndarray).copy())
+        evidence.append(store.get("contact_observer.evidence", np.ndarray).copy())
+        flags.append(store.get("contact_observer.contact", np.ndarray).copy())
+    logged = ctrl.plugins[-1].log_values()
+    ctrl.stop()
+    theta, h, dt = np.radians(seq["delta_deg"]), np.radians(seq["h_deg_s"]), ctrl.dt  # no spread: θ = δ_s
+    up, down = np.zeros(len(ARM)), np.zeros(len(ARM))
+    for k in range(2, 150):  # r is published from the step after `offset` = 2 on
+        up = np.clip(up + (r[k] - theta) * dt, 0.0, 2 * h)
+        down = np.clip(down + (-r[k] - theta) * dt, 0.0, 2 * h)
+        assert np.allclose(evidence[k], np.maximum(up, down) / h, rtol=0, atol=1e-9)
+        assert np.array_equal(flags[k], evidence[k] > 1.0)  # |r| never reaches 40°
+    assert [logged[f"evidence.{j}"] for j in ARM] == pytest.approx(evidence[-1].tolist())
+    assert np.any(flags, axis=0).tolist() == [j in JOINTS for j in ARM]  # random_posture moves JOINTS
+    assert np.max(evidence) == pytest.approx(2.0)  # the cap is reached and held
 
 
 def test_thresholds_per_joint_must_name_the_monitored_joints() -> None:

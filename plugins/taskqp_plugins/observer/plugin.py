@@ -8,6 +8,13 @@ arrives, ``offset`` = latency + 1 cycles later. Then ε = q_d − q, r = ε − 
 A model with a spread (``xgboost+history``, :mod:`.models`) raises that joint's threshold to
 max(δ, κ · spread) for the commands whose free-motion error it cannot predict (``spread: false``: δ).
 
+``sequential`` adds Page's CUSUM test (Biometrika 1954) per joint and sign: a residual beyond a low
+threshold θ = max(δ_s, κ_s · spread) accumulates its excess, S⁺ ← S⁺ + (r − θ) dt and S⁻ ← S⁻ +
+(−r − θ) dt, each kept in [0, 2h], and contact is also flagged while S⁺ or S⁻ exceeds h. A push too
+weak to lift |r| to δ but held for a few hundred ms is flagged; a free-motion error as large but
+brief is not. The cap bounds how long the flag outlasts the push (h / (θ − |r|) at most). Published
+as ``evidence`` = max(S⁺, S⁻) / h (≥ 1: flagged by the test).
+
 With ``median_window`` W > 1 the flag (and the published r) use the median of the last W residuals:
 it rejects isolated spikes but delays a step response by about W/2 cycles (W = 50, the authors' later
 code, costs ~300 ms at 12 ms).
@@ -31,7 +38,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import numpy as np
-from pydantic import Field
+from pydantic import BaseModel, ConfigDict, Field
 
 from taskqp.controller import Controller
 from taskqp.errors import ConfigError
@@ -43,7 +50,19 @@ from taskqp_plugins.observer.predict import JointModels
 
 PAPER_JOINTS = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]
 Degrees = Annotated[float, Field(gt=0)]
-KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta", "held_off")
+KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta", "held_off", "evidence")
+
+
+class SequentialConfig(BaseModel):
+    """The CUSUM test beside the threshold (see the module docstring). The defaults were chosen by
+    scripts/tune_sequential.py on threshold_calibration's free motion (false alarms) and
+    guided_compliance's stiff-arm pushes of seeds 5–14, not the seeds docs/experiments.md reports."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    delta_deg: Degrees = 0.3  # deg: δ_s, the least residual that accumulates
+    kappa: Annotated[float, Field(ge=0)] = 7.0  # κ_s: θ's multiple of the spread (models with one)
+    h_deg_s: Degrees = 0.08  # deg·s: the accumulated excess that flags contact
 
 
 class ContactObserverConfig(PluginConfig):
@@ -57,6 +76,7 @@ class ContactObserverConfig(PluginConfig):
     latency_cycles: Annotated[int, Field(ge=0)] | None = None  # default: the card's; raw: 1
     settle_cycles: Annotated[int, Field(ge=0)] = 10  # least regular cycles after a gap before flagging
     spread: bool = True  # threshold max(δ, κ · spread) where the card has a spread model; false: δ
+    sequential: SequentialConfig | None = None  # also flag persistent small residuals (CUSUM); None: off
 
 
 class ContactObserver(Plugin):
@@ -89,6 +109,9 @@ class ContactObserver(Plugin):
         self._qd_hist = np.zeros((self.offset, n))
         self._exp_hist = np.zeros((self.offset, n))
         self._thr_hist = np.tile(self._delta, (self.offset, 1))
+        self._spread_hist = np.zeros((self.offset, n))  # rad, the spread of the command (0: no model)
+        self._sums = np.zeros((2, n))  # rad·s: the CUSUM sums S⁺, S⁻
+        self.evidence = np.zeros(n)  # max(S⁺, S⁻) / h
         self._r_hist = np.zeros((config.median_window, n))
         self.residual = np.zeros(n)  # rad, after the median filter
         self.eps = np.zeros(n)  # rad
@@ -104,6 +127,7 @@ class ContactObserver(Plugin):
         store.make(f"{prefix}.delta", self.delta)
         self.held_off = np.zeros((), dtype=bool)  # True while no contact is flagged after a gap
         store.make(f"{prefix}.held_off", self.held_off)
+        store.make(f"{prefix}.evidence", self.evidence)
         self._count = 0
         self._run = 0  # cycles since the start or the last gap
         self._seq = -1  # of the state answered last
@@ -197,7 +221,17 @@ class ContactObserver(Plugin):
         self.held_off[...] = False
         if self.builder is not None:
             self.builder.reset()
-        for a in (self._qd_hist, self._exp_hist, self._r_hist, self.residual, self.eps, self.eps_expected):
+        for a in (
+            self._qd_hist,
+            self._exp_hist,
+            self._r_hist,
+            self._spread_hist,
+            self._sums,
+            self.evidence,
+            self.residual,
+            self.eps,
+            self.eps_expected,
+        ):
             a[:] = 0.0
         self._thr_hist[:] = self._delta
         self.delta[:] = self._delta
@@ -220,13 +254,14 @@ class ContactObserver(Plugin):
             # A gap during a hold-off does not shorten it: the arm may still be catching up.
             self._hold = max(self.cfg.settle_cycles, self._seq - self._regular_seq, self._hold - self._run)
             self._run = 0
-            for a in (self.residual, self.eps, self.eps_expected):
+            for a in (self.residual, self.eps, self.eps_expected, self._sums, self.evidence):
                 a[:] = 0.0
             self.delta[:] = self._delta
             self.contact[:] = False
         k, slot = self._run, self._count % self.offset
         n = len(self.joints)
         threshold = self._delta
+        spread: np.ndarray | float = 0.0  # rad; no spread model: the CUSUM's θ = δ_s
         if self.builder is not None and self.compiled is not None:
             a = self._arm
             row = self.builder.push(
@@ -235,7 +270,8 @@ class ContactObserver(Plugin):
             out = self.compiled.predict_row(row)
             expected: np.ndarray | float = out[:n]
             if self._k is not None:
-                threshold = np.maximum(self._delta, self._k * out[n:])
+                spread = out[n:]
+                threshold = np.maximum(self._delta, self._k * spread)
         else:
             expected = 0.0
         self.held_off[...] = k < self._hold
@@ -250,13 +286,31 @@ class ContactObserver(Plugin):
             self.residual[:] = r
             self.delta[:] = self._thr_hist[slot]
             np.greater_equal(np.abs(r), self.delta, out=self.contact)
+            if self.cfg.sequential is not None:
+                self._accumulate(r, self._spread_hist[slot], ctrl.dt)
             if self.held_off:
                 self.contact[:] = False
+                self._sums[:] = 0.0  # a catching-up arm is no evidence
         self._qd_hist[slot] = ctrl.q_d[self._mon]
         self._exp_hist[slot] = expected
         self._thr_hist[slot] = threshold
+        self._spread_hist[slot] = spread
         self._count += 1
         self._run += 1
+
+    def _accumulate(self, r: np.ndarray, spread: np.ndarray, dt: float) -> None:
+        """One CUSUM step on r (rad) at the command's spread (rad); flags the joints whose sum is past h."""
+        cfg = self.cfg.sequential
+        assert cfg is not None
+        h = np.radians(cfg.h_deg_s)  # rad·s
+        theta = np.maximum(np.radians(cfg.delta_deg), cfg.kappa * spread)
+        sums = self._sums
+        sums[0] += (r - theta) * dt
+        sums[1] -= (r + theta) * dt
+        np.clip(sums, 0.0, 2.0 * h, out=sums)
+        np.max(sums, axis=0, out=self.evidence)
+        self.evidence /= h
+        self.contact |= self.evidence > 1.0
 
     def log_values(self) -> dict[str, float]:
         out: dict[str, float] = {}
@@ -266,6 +320,8 @@ class ContactObserver(Plugin):
             out[f"eps_exp.{j}"] = float(self.eps_expected[i])
             out[f"contact.{j}"] = float(self.contact[i])
             out[f"delta.{j}"] = float(self.delta[i])  # rad: the threshold the flag used, for readers
+            if self.cfg.sequential is not None:
+                out[f"evidence.{j}"] = float(self.evidence[i])
         out["held_off"] = float(self.held_off)
         out["gaps"] = float(self.gaps)
         return out

@@ -5,9 +5,12 @@
 # (uniform on the sphere). The observer: the shipped `xgboost+history` models (the paper's boosted trees
 # with history features, `models: pepper`) at δ = 2.0°, the lowest threshold of etc/experiments/
 # threshold_calibration.yaml (this motion on other seeds, no pushes) with at most 0.5 false alarms a
-# minute, half the bound of the issue for the spread between seeds (0.3 measured; docs/experiments.md). Conditions: compliance with the dwell-and-blend release,
-# compliance switching straight back (the paper's abrupt release), the paper's own observer (xgboost,
-# 2.5°), the raw threshold (ε_exp = 0, the baseline) at the same δ, and the stiff arm (no compliance).
+# minute, half the bound of the issue for the spread between seeds (0.3 measured; docs/experiments.md),
+# with the CUSUM test beside it (`sequential`, its defaults chosen on seeds 5–9, not these: a push too
+# weak to lift |r| to δ but held is flagged). Conditions: compliance with the dwell-and-blend release,
+# compliance switching straight back (the paper's abrupt release), the threshold alone (no CUSUM), the
+# paper's own observer (xgboost, 2.5°), the raw threshold (ε_exp = 0, the baseline) at the same δ, and
+# the stiff arm (no compliance).
 description: guided by touch — random set-points, scripted pushes, compliance against a stiff arm
 duration: 40.0  # s per run
 controller:
@@ -43,12 +46,16 @@ cases:
 conditions:
   - name: compliance
     plugins:
-      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}}
       - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: compliance, abrupt release
     plugins:
-      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}}
       - {type: compliance, dwell: 0.0, blend: 0.0}
+  - name: compliance, threshold alone
+    plugins:
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
+      - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: compliance, paper's observer
     plugins:
       - {type: contact_observer, models: pepper}  # xgboost on the paper's features, δ = 2.5°
@@ -59,7 +66,7 @@ conditions:
       - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: stiff arm
     plugins:
-      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}}
 table:
   - pushes
   - detected_share

@@ -53,9 +53,9 @@ conditions:
           LShoulderRoll: {K_c: 0, K_v: 0}
           LElbowYaw: {K_c: 0, K_v: 0}
           LElbowRoll: {K_c: 0, K_v: 0}
-  - name: learned, xgboost+history
+  - name: learned, xgboost+history + CUSUM
     plugins:
-      - {type: contact_observer, kind: xgboost+history, models: pepper, delta_deg: 2.0}
+      - {type: contact_observer, kind: xgboost+history, models: pepper, delta_deg: 2.0, sequential: {}}
       - type: compliance
         dwell: null
         stiffness: 100.0  # 1/s²: brake the held joints

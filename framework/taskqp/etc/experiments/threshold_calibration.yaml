@@ -38,6 +38,9 @@ conditions:
   - name: xgboost+history, 2.0°
     plugins:
       - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
+  - name: xgboost+history, 2.0° + CUSUM
+    plugins:
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}}
   - name: xgboost+history, 2.5°
     plugins:
       - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.5}
