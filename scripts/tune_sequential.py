@@ -7,6 +7,7 @@ variant detecting most pushes on the tuning seeds with at most ``--max-false`` a
 its share on the reported seeds (those docs/experiments.md uses). Every variant sees the same r.
 
     python scripts/tune_sequential.py --out out/tune_sequential      # ~5 min on 2 cores
+    python scripts/tune_sequential.py --out out/tune_sequential --reuse --median-window 3
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 
 from taskqp.experiment.cli import resolve
 from taskqp.experiment.config import ExperimentConfig
-from taskqp.experiment.metrics import PushSpec, windows
+from taskqp.experiment.metrics import PushSpec, Settings, false_detections, windows
 from taskqp.experiment.runner import read_log, run_experiment
 from taskqp.sim.scenario import Scenario
 from taskqp_plugins.observer import models, shipped
@@ -45,13 +46,18 @@ def record(name: str, condition: str, seeds: int, out: Path) -> list[Path]:
     return [Path(run["log"]).parent for run in document["runs"]]
 
 
-def load(folder: Path, kappa: float) -> dict[str, Any]:
-    log = read_log(folder / "log.parquet")
+def load(folder: Path, kappa: float, median: int) -> dict[str, Any]:
+    """A recorded run; r as the plugin publishes it with ``median_window`` = ``median``."""
+    log = dict(read_log(folder / "log.parquet"))
     scenario = Scenario.load(folder / "scenario.yaml")
     pushes = [PushSpec(t.link, t.point, (0, 0, 1), t.onset, t.end) for t in scenario.touches]
+    r = np.stack([np.asarray(log[f"contact_observer.r.{j}"], dtype=float) for j in JOINTS], 1)
+    if median > 1:
+        r = np.stack([np.median(r[max(0, k - median + 1) : k + 1], axis=0) for k in range(len(r))])
     return {
+        "log": log,
         "t": np.asarray(log["t"], dtype=float),
-        "r": np.stack([np.asarray(log[f"contact_observer.r.{j}"], dtype=float) for j in JOINTS], 1),
+        "r": r,
         "spread": np.stack([np.asarray(log[f"contact_observer.delta.{j}"], dtype=float) for j in JOINTS], 1)
         / kappa,
         "held_off": np.asarray(log["contact_observer.held_off"]) > 0.5,
@@ -86,6 +92,20 @@ def false_per_min(runs: list[dict[str, Any]], *args: Any) -> float:
     return events / minutes
 
 
+def push_free_false_per_min(runs: list[dict[str, Any]], *args: Any) -> float:
+    """False detections per minute of the push runs' push-free motion, as the experiments count them."""
+    events = minutes = 0.0
+    for run in runs:
+        log = dict(run["log"])
+        for j in JOINTS:  # the variant's flags in place of the recording's
+            log[f"contact_observer.contact.{j}"] = np.zeros(len(run["t"]))
+        log[f"contact_observer.contact.{JOINTS[0]}"] = flags(run, *args).astype(float)
+        counted = false_detections(log, Settings(JOINTS), run["windows"])
+        events += counted["false_detections"]
+        minutes += counted["free_minutes"]
+    return events / minutes
+
+
 def detected(runs: list[dict[str, Any]], *args: Any) -> float:
     hits = total = 0
     for run in runs:
@@ -106,25 +126,38 @@ def main() -> None:
     )
     parser.add_argument("--tuning-seeds", type=int, default=10, help="push seeds after the reported ones")
     parser.add_argument("--max-false", type=float, default=0.5, help="alarms/min on the calibration motion")
+    parser.add_argument("--median-window", type=int, default=1, help="the observer's median_window")
+    parser.add_argument("--reuse", action="store_true", help="replay the recordings already in --out")
     args = parser.parse_args()
     _, fitted = models.load(models.families(shipped.resolve("pepper"))["xgboost+history"])
     kappa = float(models.spread_k([fitted[j] for j in JOINTS])[0])
-    calibration = [
-        load(f, kappa)
-        for f in record("threshold_calibration", "record", args.calibration_seeds, args.out / "calibration")
-    ]
-    pushed = [
-        load(f, kappa)
-        for f in record(
-            "guided_compliance", "record", args.report_seeds + args.tuning_seeds, args.out / "pushes"
+    recorded = {
+        "calibration": ("threshold_calibration", args.calibration_seeds),
+        "pushes": ("guided_compliance", args.report_seeds + args.tuning_seeds),
+    }
+    runs: dict[str, list[dict[str, Any]]] = {}
+    for key, (name, seeds) in recorded.items():
+        folders = (
+            sorted(
+                (p.parent for p in args.out.glob(f"{key}/seed-*/*/log.parquet")),
+                key=lambda folder: int(folder.parent.name.removeprefix("seed-")),
+            )
+            if args.reuse
+            else record(name, "record", seeds, args.out / key)
         )
-    ]
+        runs[key] = [load(f, kappa, args.median_window) for f in folders]
+    calibration, pushed = runs["calibration"], runs["pushes"]
     report, tune = pushed[: args.report_seeds], pushed[args.report_seeds :]
-    alone = (kappa, args.delta, None)
-    print(
-        f"threshold {args.delta}° alone: {false_per_min(calibration, *alone):.2f}/min, "
-        f"tuning {100 * detected(tune, *alone):.1f} %, reported {100 * detected(report, *alone):.1f} %"
-    )
+
+    def summary(label: str, *variant: Any) -> None:
+        print(
+            f"{label}: calibration {false_per_min(calibration, *variant):.2f}/min; push-free motion of "
+            f"the tuning / reported seeds {push_free_false_per_min(tune, *variant):.2f} / "
+            f"{push_free_false_per_min(report, *variant):.2f}/min; "
+            f"detected {100 * detected(tune, *variant):.1f} / {100 * detected(report, *variant):.1f} %"
+        )
+
+    summary(f"threshold {args.delta}° alone", kappa, args.delta, None)
     # Most pushes detected; ties: fewest false alarms, then the most evidence asked (h), then the
     # highest δ_s: the most conservative of the tied.
     candidates: list[tuple[float, float, float, float, tuple[float, float, float]]] = []
@@ -141,13 +174,8 @@ def main() -> None:
             candidates.append((share, -rate, test[2], test[0], test))
     if not candidates:
         raise SystemExit(f"no variant at ≤ {args.max_false} false alarms/min")
-    share, minus_rate, _, _, test = max(candidates)
-    rate = -minus_rate
-    print(
-        f"chosen δ_s {test[0]}°, κ_s {test[1]}, h {test[2]} deg·s: {rate:.2f}/min, "
-        f"tuning {100 * share:.1f} %, "
-        f"reported {100 * detected(report, kappa, args.delta, test):.1f} %"
-    )
+    test = max(candidates)[-1]
+    summary(f"chosen δ_s {test[0]}°, κ_s {test[1]}, h {test[2]} deg·s", kappa, args.delta, test)
 
 
 if __name__ == "__main__":

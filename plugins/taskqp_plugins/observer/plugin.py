@@ -55,14 +55,15 @@ KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta", "held_o
 
 class SequentialConfig(BaseModel):
     """The CUSUM test beside the threshold (see the module docstring). The defaults were chosen by
-    scripts/tune_sequential.py on threshold_calibration's free motion (false alarms) and
-    guided_compliance's stiff-arm pushes of seeds 5–14, not the seeds docs/experiments.md reports."""
+    scripts/tune_sequential.py (``--median-window 3``, as the experiments run it) on
+    threshold_calibration's free motion (false alarms) and guided_compliance's stiff-arm pushes of
+    seeds 5–14, not the seeds docs/experiments.md reports."""
 
     model_config = ConfigDict(extra="forbid")
 
-    delta_deg: Degrees = 0.3  # deg: δ_s, the least residual that accumulates
-    kappa: Annotated[float, Field(ge=0)] = 7.0  # κ_s: θ's multiple of the spread (models with one)
-    h_deg_s: Degrees = 0.08  # deg·s: the accumulated excess that flags contact
+    delta_deg: Degrees = 0.2  # deg: δ_s, the least residual that accumulates
+    kappa: Annotated[float, Field(ge=0)] = 5.0  # κ_s: θ's multiple of the spread (models with one)
+    h_deg_s: Degrees = 0.1  # deg·s: the accumulated excess that flags contact
 
 
 class ContactObserverConfig(PluginConfig):

@@ -6,11 +6,12 @@
 # with history features, `models: pepper`) at δ = 2.0°, the lowest threshold of etc/experiments/
 # threshold_calibration.yaml (this motion on other seeds, no pushes) with at most 0.5 false alarms a
 # minute, half the bound of the issue for the spread between seeds (0.3 measured; docs/experiments.md),
-# with the CUSUM test beside it (`sequential`, its defaults chosen on seeds 5–9, not these: a push too
-# weak to lift |r| to δ but held is flagged). Conditions: compliance with the dwell-and-blend release,
-# compliance switching straight back (the paper's abrupt release), the threshold alone (no CUSUM), the
-# paper's own observer (xgboost, 2.5°), the raw threshold (ε_exp = 0, the baseline) at the same δ, and
-# the stiff arm (no compliance).
+# with the CUSUM test beside it (`sequential`) and a median of 3 on r, their defaults chosen by
+# scripts/tune_sequential.py on seeds 5–14, not these: a push too weak to lift |r| to δ but held is
+# flagged. Conditions: compliance with the dwell-and-blend release, compliance switching straight back
+# (the paper's abrupt release), the threshold alone (no CUSUM, no median), the paper's own observer
+# (xgboost, 2.5°), the raw threshold (ε_exp = 0, the baseline) at the same δ, and the stiff arm (no
+# compliance).
 description: guided by touch — random set-points, scripted pushes, compliance against a stiff arm
 duration: 40.0  # s per run
 controller:
@@ -46,11 +47,11 @@ cases:
 conditions:
   - name: compliance
     plugins:
-      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}, median_window: 3}
       - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: compliance, abrupt release
     plugins:
-      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}, median_window: 3}
       - {type: compliance, dwell: 0.0, blend: 0.0}
   - name: compliance, threshold alone
     plugins:
@@ -66,7 +67,7 @@ conditions:
       - {type: compliance, dwell: 0.3, blend: 0.5}
   - name: stiff arm
     plugins:
-      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}, median_window: 3}
 table:
   - pushes
   - detected_share

@@ -55,7 +55,7 @@ conditions:
           LElbowRoll: {K_c: 0, K_v: 0}
   - name: learned, xgboost+history + CUSUM
     plugins:
-      - {type: contact_observer, kind: xgboost+history, models: pepper, delta_deg: 2.0, sequential: {}}
+      - {type: contact_observer, kind: xgboost+history, models: pepper, delta_deg: 2.0, sequential: {}, median_window: 3}
       - type: compliance
         dwell: null
         stiffness: 100.0  # 1/s²: brake the held joints

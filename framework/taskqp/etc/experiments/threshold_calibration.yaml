@@ -40,7 +40,7 @@ conditions:
       - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0}
   - name: xgboost+history, 2.0° + CUSUM
     plugins:
-      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}}
+      - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.0, sequential: {}, median_window: 3}
   - name: xgboost+history, 2.5°
     plugins:
       - {type: contact_observer, models: pepper, kind: xgboost+history, delta_deg: 2.5}
