@@ -1,8 +1,6 @@
-"""What the frame tasks share: a frame by name, a target placement from YAML, the log's curvature."""
+"""What the frame tasks share: a frame by name, a target placement from YAML."""
 
 from __future__ import annotations
-
-from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -11,19 +9,6 @@ from pydantic import model_validator
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import RobotState
 from taskqp.tasks.base import Task, TaskConfig
-
-CURVATURE_STEP = 1e-3  # ‖h ν‖ (rad or m) of the second difference below: error ~1e-8 up to 3 rad
-
-
-def log_curvature(log_along: Callable[[float], np.ndarray], error: np.ndarray, speed: float) -> np.ndarray:
-    """(d/dt Jlog) ν = d²/ds² log(M exp(s ν)) at s = 0, for a log error moving along the body twist ν
-    (‖ν‖ = ``speed``): the part of ë that Jlog J̇_body q̇ leaves out. pinocchio has Hlog3 (off below
-    ~1e-3 rad and NaN at 0 in 4.1) and no second derivative of log6, so this is a central second
-    difference of its exact log; ``log_along(s)`` is log(M exp(s ν)), ``error`` that at s = 0."""
-    if speed == 0.0:
-        return np.zeros_like(error)
-    h = CURVATURE_STEP / speed  # s
-    return (log_along(h) - 2.0 * error + log_along(-h)) / (h * h)
 
 
 class FrameTaskConfig(TaskConfig):

@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-import pinocchio as pin
-
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import LOCAL, RobotState
-from taskqp.tasks.frame import FrameTask, OrientationTargetConfig, log_curvature
+from taskqp.tasks.frame import FrameTask, OrientationTargetConfig
+from taskqp.tasks.lie import frame_log
 
 
 class OrientationTask(FrameTask):
@@ -24,13 +20,13 @@ class OrientationTask(FrameTask):
         super().__init__(config, robot)
 
     def compute(self, state: RobotState) -> None:
-        rotation = self.target.rotation.T @ state.frame_placement(self.frame_id).rotation
-        self.error[:] = pin.log3(rotation)
-        jlog = pin.Jlog3(rotation)
-        angular = state.frame_jacobian(self.frame_id, LOCAL)[3:]
-        np.dot(jlog, angular, out=self.jacobian)  # np.dot, not matmul: half the dispatch on small arrays
-        omega = angular.dot(state.v)  # rad/s, body axes
-        curvature = log_curvature(
-            lambda s: pin.log3(rotation @ pin.exp3(s * omega)), self.error, math.sqrt(omega.dot(omega))
+        frame_log(  # one compiled call (lie.py), on the angular rows
+            self.target.homogeneous,
+            state.frame_placement(self.frame_id).homogeneous,
+            state.frame_jacobian(self.frame_id, LOCAL)[3:],
+            state.frame_drift(self.frame_id, LOCAL)[3:],
+            state.v,
+            self.error,
+            self.jacobian,
+            self.jdot_qdot,
         )
-        self.jdot_qdot[:] = jlog.dot(state.frame_drift(self.frame_id, LOCAL)[3:]) + curvature

@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-import pinocchio as pin
-
 from taskqp.robot.model import RobotModel
 from taskqp.robot.state import LOCAL, RobotState
-from taskqp.tasks.frame import FrameTask, PoseTargetConfig, log_curvature
+from taskqp.tasks.frame import FrameTask, PoseTargetConfig
+from taskqp.tasks.lie import frame_log
 
 
 class TransformTask(FrameTask):
@@ -23,13 +19,13 @@ class TransformTask(FrameTask):
         super().__init__(config, robot)
 
     def compute(self, state: RobotState) -> None:
-        pose = self.target.actInv(state.frame_placement(self.frame_id))
-        self.error[:] = pin.log6(pose).vector
-        jlog = pin.Jlog6(pose)
-        body = state.frame_jacobian(self.frame_id, LOCAL)
-        np.dot(jlog, body, out=self.jacobian)  # np.dot, not matmul: half the dispatch on small arrays
-        twist = body.dot(state.v)  # m/s and rad/s, body axes
-        curvature = log_curvature(
-            lambda s: pin.log6(pose * pin.exp6(s * twist)).vector, self.error, math.sqrt(twist.dot(twist))
+        frame_log(  # one compiled call (lie.py): pinocchio's log6, Jlog6, exp6 from Python are ~8 calls
+            self.target.homogeneous,
+            state.frame_placement(self.frame_id).homogeneous,
+            state.frame_jacobian(self.frame_id, LOCAL),
+            state.frame_drift(self.frame_id, LOCAL),
+            state.v,
+            self.error,
+            self.jacobian,
+            self.jdot_qdot,
         )
-        self.jdot_qdot[:] = jlog.dot(state.frame_drift(self.frame_id, LOCAL)) + curvature
