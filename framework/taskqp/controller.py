@@ -16,6 +16,7 @@ import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +59,15 @@ def _integrate(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, dt: float) ->
     for j in range(q.shape[0]):
         qdot[j] += qddot[j] * dt
         q[j] += qdot[j] * dt
+
+
+@numba.njit(f"void(UniTuple(int64, {len(STAGES)}), int64, f8[:])", cache=True)
+def _stage_times(ticks: tuple[int, ...], log_ns: int, out: np.ndarray) -> None:
+    """µs per stage from the clock readings at each stage's start and at write's end (ns), the log
+    stage's being the last one measured (the previous step's)."""
+    for i in range(len(ticks) - 1):
+        out[i] = (ticks[i + 1] - ticks[i]) * 1e-3
+    out[len(ticks) - 1] = log_ns * 1e-3
 
 
 def _build(
@@ -155,7 +165,8 @@ class Controller:
         self.solver_failed = False  # this iteration held the command
         self.last_error: SolverError | None = None
         self.datastore = DataStore()
-        self.timings = dict.fromkeys(STAGES, 0.0)  # µs, last iteration
+        self._ticks = (0,) * len(STAGES)  # ns, perf_counter_ns at each stage's start and at write's end
+        self._log_ns = 0  # ns, the last log stage
         self.stats = RunStats()  # since start()
 
         self.tasks: dict[str, Task] = {}
@@ -211,7 +222,7 @@ class Controller:
         self.stats = RunStats()
         self.qddot_d[:] = 0.0
         self.tau_d[:] = 0.0
-        self.timings = dict.fromkeys(STAGES, 0.0)
+        self._ticks, self._log_ns = (0,) * len(STAGES), 0
         self.qp = self._make_qp()  # no warm start, no state carried over from the last run
         self._started = True  # from here on, stop() has something to release
         try:
@@ -295,7 +306,6 @@ class Controller:
     def step(self) -> None:
         """One control iteration; see the module docstring."""
         clock = time.perf_counter_ns
-        t = self.timings
         t0 = clock()
         if self.iteration > 0:  # the first iteration answers the sensors start() returned
             self.sensors = self.interface.read()
@@ -337,16 +347,21 @@ class Controller:
             Command(self.q_d.copy(), self.qdot_d.copy(), self.tau_d.copy(), self.sensors.seq)
         )
         t9 = clock()
-        for name, a, b in zip(
-            STAGES, (t0, t1, t2, t3, t4, t5, t6, t7, t8), (t1, t2, t3, t4, t5, t6, t7, t8, t9), strict=False
-        ):
-            t[name] = (b - a) * 1e-3
+        self._ticks = (t0, t1, t2, t3, t4, t5, t6, t7, t8, t9)  # the stages' µs derived when asked
         if self.log is not None:
             self._log_row()
-        t["log"] = (clock() - t9) * 1e-3
+        self._log_ns = clock() - t9
         self.stats.count(self)
         self.iteration += 1
         self.time += self.dt
+
+    @property
+    def timings(self) -> dict[str, float]:
+        """µs per stage (STAGES) of the last iteration; the step keeps only its clock readings."""
+        t = self._ticks
+        times = {name: (t[i + 1] - t[i]) * 1e-3 for i, name in enumerate(STAGES[:-1])}
+        times["log"] = self._log_ns * 1e-3
+        return times
 
     def _hold(self, error: SolverError) -> None:
         self.solver_failed = True
@@ -375,35 +390,41 @@ class Controller:
         cols += [f"active.{name}" for name in self.constraints]
         cols += ["solver.ok", "solver.iterations", "solver.failures", "solver.relaxed_rows"]
         cols += [f"time.{s}" for s in STAGES]
-        # Plugins' and the interface's own scalars, under "<plugin name>." and "interface.".
-        self._log_sources: list[tuple[Plugin | RobotInterface, list[str]]] = [
-            (p, list(p.log_values())) for p in self.plugins
-        ]
-        self._log_sources.append((self.interface, list(self.interface.log_values())))
-        for source, keys in self._log_sources:
-            prefix = source.name if isinstance(source, Plugin) else "interface"
-            cols += [f"{prefix}.{k}" for k in keys]
+        # Plugins' and the interface's own scalars, under "<plugin name>." and "interface.": each
+        # source's values picked in column order by one itemgetter (a scalar for one key), into its
+        # span of the row.
+        self._log_sources: list[tuple[Plugin | RobotInterface, itemgetter[Any], int, int]] = []
+        sources: list[Plugin | RobotInterface] = [*self.plugins, self.interface]
+        for source in sources:
+            keys = list(source.log_values())
+            if keys:
+                prefix = source.name if isinstance(source, Plugin) else "interface"
+                self._log_sources.append((source, itemgetter(*keys), len(cols), len(cols) + len(keys)))
+                cols += [f"{prefix}.{k}" for k in keys]
+        # Spans of the row: the vectors, the tasks' and constraints' scalars, the solver's, the times.
+        nv = self.robot.nv
+        vectors = 3 + 5 * nv
+        scalars = vectors + len(self.tasks) + len(self.constraints)
+        self._log_spans = (vectors, scalars, scalars + 4, scalars + 4 + len(STAGES))
         return cols
 
     def _log_row(self) -> None:
         assert self.log is not None and self.sensors is not None
         row = self.log.row()
         row[0], row[1], row[2] = self.time, self.iteration, self.sensors.seq
-        i = 3 + 5 * self.robot.nv
-        np.concatenate((self.q_measured, self.q_d, self.qdot_d, self.qddot_d, self.tau_d), out=row[3:i])
-        # The scalars after the vectors, in column order, gathered in a list and written at once.
-        tail = [task.error_norm() for task in self.tasks.values()]
-        tail += self.qp.active_rows(self.qddot_d) if not self.solver_failed else [0] * len(self.constraints)
+        vectors, scalars, solver, times = self._log_spans
+        np.concatenate((self.q_measured, self.q_d, self.qdot_d, self.qddot_d, self.tau_d), out=row[3:vectors])
+        failed = self.solver_failed
+        self.qp.log_scalars(self.qddot_d, row[vectors:scalars])
+        if failed:  # no constraint is active on a held command
+            row[vectors + len(self.tasks) : scalars] = 0.0
         last = self.qp.last
-        tail += (
-            0.0 if self.solver_failed else 1.0,
+        row[scalars:solver] = (
+            0.0 if failed else 1.0,
             last.iterations if last is not None else 0,
             self.solver_failures,
             self.qp.relaxed_rows,
         )
-        timings = self.timings
-        tail += [timings[s] for s in STAGES]
-        for source, keys in self._log_sources:
-            values = source.log_values()
-            tail += [values[k] for k in keys]
-        row[i:] = tail
+        _stage_times(self._ticks, self._log_ns, row[solver:times])
+        for source, pick, start, stop in self._log_sources:
+            row[start:stop] = pick(source.log_values())

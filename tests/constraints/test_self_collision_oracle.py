@@ -14,16 +14,30 @@ from tests.conftest import robot
 FULL = 1.0 - 1e-9
 
 
+def supports(c: SelfCollision) -> tuple[np.ndarray, np.ndarray]:
+    """(pairs, nv) each: 1 where a joint moves the pair's body 1, resp. body 2 (WORLD Jacobian columns)."""
+    model, geom = c.robot.model, c.robot.geometry_model
+    out = np.zeros((2, len(c.pairs), c.robot.nv))
+    for k, pair in enumerate(c.pairs):
+        cp = geom.collisionPairs[pair.geometry_pair_index]
+        for side, index in enumerate((cp.first, cp.second)):
+            for j in model.supports[geom.geometryObjects[index].parentJoint][1:]:
+                out[side, k, model.joints[j].idx_v] = 1.0
+    return out[0], out[1]
+
+
 def reference(c: SelfCollision, state: RobotState, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
-    """(J_d, lower, saturated, pairs in their zone) from the distance results the constraint just computed."""
+    """(J_d, lower, saturated, pairs in their zone) from the distance results the constraint just computed:
+    nᵀ(J_{p₂} − J_{p₁}) with each witness point on its own body."""
     _, gdata = state.geometry()
     results = [gdata.distanceResults[p.geometry_pair_index] for p in c.pairs]
     d = np.array([r.min_distance for r in results])
     normal = np.array([r.normal for r in results])
     rows = []
+    support1, support2 = supports(c)
     for points, support in (
-        (np.array([r.getNearestPoint2() for r in results]), c._support2),
-        (np.array([r.getNearestPoint1() for r in results]), c._support1),
+        (np.array([r.getNearestPoint2() for r in results]), support2),
+        (np.array([r.getNearestPoint1() for r in results]), support1),
     ):
         w = np.hstack([normal, np.cross(points, normal)])
         rows.append((w @ state.data.J) * support)

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from taskqp.constraints.base import INFINITY
 from taskqp.solver.qp import (
     NON_FINITE,
-    _active_bounds,
-    _active_rows,
+    _box,
     _check,
     _clip,
     _cost,
     _first_empty,
+    _log_scalars,
     _relax,
 )
 
@@ -44,11 +46,12 @@ def test_relax_matches_numpy_on_the_used_rows_and_leaves_the_others() -> None:
         np.testing.assert_allclose(got_upper, want_upper, rtol=1e-12)
 
 
-def test_active_counts_match_numpy() -> None:
+def test_log_scalars_match_numpy() -> None:
+    """Each task's ‖e‖, then per constraint its active bounds (only the sides it gives) and rows."""
     rng = np.random.default_rng(1)
     tol = 1e-6
     for _ in range(200):
-        n, m = rng.integers(1, 12), rng.integers(1, 10)
+        n, m, k = rng.integers(1, 12), rng.integers(1, 10), rng.integers(1, 4)
         x = rng.normal(size=n)
         C = rng.normal(size=(m, n))
         cx = C @ x
@@ -56,15 +59,54 @@ def test_active_counts_match_numpy() -> None:
         pick = rng.integers(0, 3, m)
         row_lower = np.where(pick == 0, cx, cx - 1.0)
         row_upper = np.where(pick == 1, cx + 0.5 * tol, cx + 1.0)
-        lower = np.where(rng.random(n) < 0.3, x, x - 1.0)
-        upper = np.where(rng.random(n) < 0.3, x, x + 1.0)
-        start, stop = sorted(rng.integers(0, m + 1, 2))
-        want_rows = np.count_nonzero(
-            (cx[start:stop] - row_lower[start:stop] <= tol) | (row_upper[start:stop] - cx[start:stop] <= tol)
+        bounds = np.stack(
+            [
+                np.stack(
+                    [np.where(rng.random(n) < 0.3, x, x - 1.0), np.where(rng.random(n) < 0.3, x, x + 1.0)]
+                )
+                for _ in range(k)
+            ]
         )
-        assert _active_rows(C, x, row_lower, row_upper, start, stop, tol) == want_rows
-        want_bounds = np.count_nonzero(x - lower <= tol) + np.count_nonzero(upper - x <= tol)
-        assert _active_bounds(x, lower, upper, tol) == want_bounds
+        bounded = rng.random((k, 2)) < 0.7
+        cuts = np.sort(rng.integers(0, m + 1, k + 1))
+        row_start = cuts[:-1].astype(np.int64)
+        used = np.array([rng.integers(0, cuts[j + 1] - cuts[j] + 1) for j in range(k)], dtype=np.int64)
+        dims = rng.integers(1, 7, rng.integers(1, 4))
+        errors = rng.normal(size=dims.sum())
+        ends = np.cumsum(dims)
+        slices = np.stack([ends - dims, ends], axis=1)[::-1].copy()  # not in stack order
+        out = np.full(len(dims) + k, np.nan)
+        _log_scalars(errors, slices, x, bounds, bounded, C, row_lower, row_upper, row_start, used, tol, out)
+        for t, (a, b) in enumerate(slices):
+            assert out[t] == pytest.approx(np.linalg.norm(errors[a:b]), rel=1e-15)
+        for j in range(k):
+            rows = slice(row_start[j], row_start[j] + used[j])
+            want = np.count_nonzero((cx[rows] - row_lower[rows] <= tol) | (row_upper[rows] - cx[rows] <= tol))
+            if bounded[j, 0]:
+                want += np.count_nonzero(x - bounds[j, 0] <= tol)
+            if bounded[j, 1]:
+                want += np.count_nonzero(bounds[j, 1] - x <= tol)
+            assert out[len(dims) + j] == want
+
+
+def test_box_intersects_the_given_bounds_and_keeps_nan() -> None:
+    rng = np.random.default_rng(6)
+    for _ in range(200):
+        n, k = rng.integers(1, 9), rng.integers(0, 4)
+        bounds = rng.normal(size=(k, 2, n))
+        bounds[:, 1] += 3.0
+        bounded = rng.random((k, 2)) < 0.6
+        if k and rng.random() < 0.3:
+            bounds[rng.integers(0, k), rng.integers(0, 2), rng.integers(0, n)] = np.nan
+        lower, upper = np.zeros(n), np.zeros(n)
+        _box(bounds, bounded, lower, upper)
+        want_lower, want_upper = np.full(n, -INFINITY), np.full(n, INFINITY)
+        if bounded[:, 0].any():
+            want_lower = np.maximum.reduce(bounds[bounded[:, 0], 0])
+        if bounded[:, 1].any():
+            want_upper = np.minimum.reduce(bounds[bounded[:, 1], 1])
+        np.testing.assert_array_equal(lower, want_lower)
+        np.testing.assert_array_equal(upper, want_upper)
 
 
 def test_clip_and_first_empty_match_numpy() -> None:

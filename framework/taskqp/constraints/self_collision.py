@@ -59,17 +59,15 @@ class SelfCollisionConfig(ConstraintConfig):
 
 
 @numba.njit(
-    "int64(" + "f8[:], " + "f8[:, :], " * 6 + "f8[:], " * 4 + "f8, " * 5 + "f8[:], f8[:, :], f8[:])",
+    "int64(" + "f8[:], " + "f8[:, :], " * 4 + "f8[:], " * 4 + "f8, " * 5 + "f8[:], f8[:, :], f8[:])",
     cache=True,
 )
 def _rows(
     d: np.ndarray,
     normal: np.ndarray,
     p1: np.ndarray,
-    p2: np.ndarray,
     J: np.ndarray,
-    support1: np.ndarray,
-    support2: np.ndarray,
+    support: np.ndarray,
     v: np.ndarray,
     a_max: np.ndarray,
     d_i: np.ndarray,
@@ -86,25 +84,24 @@ def _rows(
     """Each pair's row J_d (into ``jd``) and lower bound (into ``lower``, m/s²); returns how many were
     saturated. Compiled, one pass per pair: the same in numpy is ~30 calls on (pairs, nv) arrays.
 
-    With a WORLD spatial Jacobian (v₀, ω): v_p = v₀ + ω × p, so nᵀ v_p = [n, p × n]ᵀ (v₀, ω)."""
+    With a WORLD spatial Jacobian (v₀, ω): v_p = v₀ + ω × p, so nᵀ v_p = [n, p × n]ᵀ (v₀, ω), the same
+    row for both witness points (coal defines n = (p₂ − p₁)/d, so p₂ × n = p₁ × n): J_d's column j is
+    [n, p₁ × n]ᵀ J_j times ``support[k, j]`` (+1 if joint j moves body 2 only, −1 body 1 only, else 0)."""
     saturated = 0
-    w1 = np.empty(6)
-    w2 = np.empty(6)
+    w = np.empty(6)
     for k in range(d.shape[0]):
-        for w, p in ((w1, p1), (w2, p2)):
-            w[0], w[1], w[2] = normal[k, 0], normal[k, 1], normal[k, 2]
-            w[3] = p[k, 1] * normal[k, 2] - p[k, 2] * normal[k, 1]
-            w[4] = p[k, 2] * normal[k, 0] - p[k, 0] * normal[k, 2]
-            w[5] = p[k, 0] * normal[k, 1] - p[k, 1] * normal[k, 0]
+        w[0], w[1], w[2] = normal[k, 0], normal[k, 1], normal[k, 2]
+        w[3] = p1[k, 1] * normal[k, 2] - p1[k, 2] * normal[k, 1]
+        w[4] = p1[k, 2] * normal[k, 0] - p1[k, 0] * normal[k, 2]
+        w[5] = p1[k, 0] * normal[k, 1] - p1[k, 1] * normal[k, 0]
         d_dot = 0.0  # m/s
         reach = 0.0  # m/s², the most |d̈| the acceleration box gives
         for j in range(J.shape[1]):
-            c1 = 0.0
-            c2 = 0.0
-            for r in range(6):
-                c1 += w1[r] * J[r, j]
-                c2 += w2[r] * J[r, j]
-            value = c2 * support2[k, j] - c1 * support1[k, j]
+            value = 0.0
+            if support[k, j] != 0.0:
+                for r in range(6):
+                    value += w[r] * J[r, j]
+                value *= support[k, j]
             jd[k, j] = value
             d_dot += value * v[j]
             reach += abs(value) * a_max[j]
@@ -165,12 +162,13 @@ class SelfCollision(Constraint):
                 support[j, model.joints[k].idx_v] = 1.0
         first = [geom.geometryObjects[cp[p.geometry_pair_index].first].parentJoint for p in self.pairs]
         second = [geom.geometryObjects[cp[p.geometry_pair_index].second].parentJoint for p in self.pairs]
-        self._support1 = support[first]  # (pairs, nv)
-        self._support2 = support[second]
+        self._support = support[second] - support[first]  # (pairs, nv): ±1 where a joint moves one body
         self._a_max = robot.limits.acceleration  # rad/s², what the box gives at most
         self.distances = np.full(n, np.inf)  # m, last computed, for logs and tests
         self._xi = np.zeros(n)
-        self._results: list = []
+        self._results: list = []  # the pairs' coal results, their normals (live views) and p₁ getters
+        self._normals: list[np.ndarray] = []
+        self._nearest: list = []
         self._results_of: object = None
         self._upper = np.full(n, INFINITY)
         self._jd, self._lower = np.zeros((n, robot.nv)), np.zeros(n)  # the rows, rewritten every step
@@ -189,22 +187,20 @@ class SelfCollision(Constraint):
         pin.computeDistances(geom, gdata)
         if self._results_of is not gdata:  # wrapping each result costs µs: keep the wrappers
             self._results = [gdata.distanceResults[p.geometry_pair_index] for p in self.pairs]
+            self._normals = [r.normal for r in self._results]  # views of coal's memory, updated in place
+            self._nearest = [r.getNearestPoint1 for r in self._results]
             self._results_of = gdata
-        results = self._results
         d = self.distances
-        d[:] = [r.min_distance for r in results]
-        normal = np.array([r.normal for r in results])  # (k, 3), from body 1 to body 2
-        p1 = np.array([r.getNearestPoint1() for r in results])  # (k, 3), world
-        p2 = np.array([r.getNearestPoint2() for r in results])
+        d[:] = [r.min_distance for r in self._results]
+        normal = np.array(self._normals)  # (k, 3), from body 1 to body 2
+        p1 = np.array([nearest() for nearest in self._nearest])  # (k, 3), world, on body 1
         cfg = self.cfg
         self.saturated_rows = _rows(
             d,
             normal,
             p1,
-            p2,
             state.data.J,
-            self._support1,
-            self._support2,
+            self._support,
             state.v,
             self._a_max,
             self.d_i,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 
@@ -72,38 +73,68 @@ def _cost(A: np.ndarray, b: np.ndarray, first: int, H_kept: np.ndarray, H: np.nd
         g[i] = -s
 
 
-@numba.njit("int64(f8[:, :], f8[:], f8[:], f8[:], int64, int64, f8)", cache=True)
-def _active_rows(
-    C: np.ndarray,
+@numba.njit("void(f8[:, :, :], b1[:, :], f8[:], f8[:])", cache=True)
+def _box(bounds: np.ndarray, bounded: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+    """The box lower ≤ q̈ ≤ upper: the largest of the constraints' lower bounds ``bounds[j, 0]`` and the
+    smallest of their upper ones ``bounds[j, 1]``, over the constraints j that give them
+    (``bounded[j, side]``); ±INFINITY where none does. A NaN anywhere stays NaN, as with np.maximum."""
+    for i in range(lower.shape[0]):
+        for side, out in ((0, lower), (1, upper)):
+            value = -INFINITY if side == 0 else INFINITY
+            first = True
+            for j in range(bounds.shape[0]):
+                if not bounded[j, side]:
+                    continue
+                b = bounds[j, side, i]
+                if first or b != b or (value == value and (b > value if side == 0 else b < value)):
+                    value = b  # (once NaN, NaN)
+                first = False
+            out[i] = value
+
+
+@numba.njit(
+    "void(f8[:], int64[:, :], f8[:], f8[:, :, :], b1[:, :], f8[:, :], f8[:], f8[:], int64[:], int64[:], f8, "
+    "f8[:])",
+    cache=True,
+)
+def _log_scalars(
+    errors: np.ndarray,
+    error_slices: np.ndarray,
     x: np.ndarray,
+    bounds: np.ndarray,
+    bounded: np.ndarray,
+    C: np.ndarray,
     row_lower: np.ndarray,
     row_upper: np.ndarray,
-    start: int,
-    stop: int,
+    row_start: np.ndarray,
+    rows_used: np.ndarray,
     tol: float,
-) -> int:
-    """How many of the rows start..stop−1 are at one of their bounds at x (compiled: the log asks
-    every step, and numpy's per-call cost would be most of it)."""
-    n = 0
-    for r in range(start, stop):
-        cx = 0.0
-        for j in range(x.shape[0]):
-            cx += C[r, j] * x[j]
-        if cx - row_lower[r] <= tol or row_upper[r] - cx <= tol:
-            n += 1
-    return n
-
-
-@numba.njit("int64(f8[:], f8[:], f8[:], f8)", cache=True)
-def _active_bounds(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float) -> int:
-    """How many of the bounds lower ≤ x ≤ upper are active at x."""
-    n = 0
-    for j in range(x.shape[0]):
-        if x[j] - lower[j] <= tol:
-            n += 1
-        if upper[j] - x[j] <= tol:
-            n += 1
-    return n
+    out: np.ndarray,
+) -> None:
+    """What the log records of the tasks and constraints, into ``out``: each task's ‖e‖ (its entries of
+    the stacked ``errors`` are ``error_slices[t, 0]`` to ``error_slices[t, 1]``), then per constraint
+    how many of its bounds and of its ``rows_used`` rows (from ``row_start``) are within ``tol`` of a
+    bound at x (compiled, one call: the log asks every step)."""
+    for t in range(error_slices.shape[0]):
+        s = 0.0
+        for i in range(error_slices[t, 0], error_slices[t, 1]):
+            s += errors[i] * errors[i]
+        out[t] = math.sqrt(s)
+    first = error_slices.shape[0]
+    for j in range(bounds.shape[0]):
+        n = 0
+        for i in range(x.shape[0]):
+            if bounded[j, 0] and x[i] - bounds[j, 0, i] <= tol:
+                n += 1
+            if bounded[j, 1] and bounds[j, 1, i] - x[i] <= tol:
+                n += 1
+        for r in range(row_start[j], row_start[j] + rows_used[j]):
+            cx = 0.0
+            for i in range(x.shape[0]):
+                cx += C[r, i] * x[i]
+            if cx - row_lower[r] <= tol or row_upper[r] - cx <= tol:
+                n += 1
+        out[first + j] = n
 
 
 @numba.njit("int64(f8[:], f8[:])", cache=True)
@@ -171,12 +202,17 @@ class TaskQP:
         rows = sum(t.dim for t in self.tasks)
         self._A = np.zeros((rows, nv))
         self._b = np.zeros(rows)
+        self._errors = np.zeros(rows)  # every task's e, stacked like the rows (for the log's norms)
         self._constant = [t for t in self.tasks if getattr(t, "constant_rows", False)]
         start = 0
+        where = {}
         for task in self._constant + [t for t in self.tasks if t not in self._constant]:
             task.A = self._A[start : start + task.dim]  # tasks write their rows straight into the stack
             task.b = self._b[start : start + task.dim]
+            task.error = self._errors[start : start + task.dim]
+            where[id(task)] = (start, start + task.dim)
             start += task.dim
+        self._error_slices = np.array([where[id(t)] for t in self.tasks], dtype=np.int64).reshape(-1, 2)
         self._first_varying = sum(t.dim for t in self._constant)
         self._A_constant = self._A[: self._first_varying]
         self._H_constant = np.zeros((nv, nv))  # λI + Σ AᵀA of the constant tasks
@@ -187,10 +223,14 @@ class TaskQP:
             self._row_slices.append(slice(start, start + c.max_rows))
             start += c.max_rows
         self.problem = QPProblem.allocate(nv, start)
-        self._used = [0] * len(self.constraints)  # rows each constraint filled at the last build
+        k = len(self.constraints)
+        self._row_start = np.array([r.start for r in self._row_slices], dtype=np.int64)
+        self._used = np.zeros(k, dtype=np.int64)  # rows each constraint filled at the last build
+        self._bounds = np.zeros((k, 2, nv))  # each constraint's lower and upper bounds on q̈ at the last build
+        self._bounded = np.zeros((k, 2), dtype=bool)  # which of them it gave
+        self._given = [(False, False)] * k  # the same, as Python values (cheaper to compare)
         self._row_index = np.arange(start)
         self._used_rows = np.zeros(start, dtype=np.int64)  # indices of the rows filled at this build
-        self._minus_inf, self._plus_inf = np.full(nv, -INFINITY), np.full(nv, INFINITY)
         self.backend = make_backend(config, nv, start)
         self._relaxed = np.zeros(start, dtype=bool)
         self.constraint_rows: list[ConstraintRows] = []
@@ -213,29 +253,20 @@ class TaskQP:
             self._constant_versions = versions
         _cost(self._A, self._b, self._first_varying, self._H_constant, p.H, p.g)
         self.constraint_rows = []
-        bounded = False
-        used_rows = self._used_rows
+        used_rows, bounds, bounded = self._used_rows, self._bounds, self._bounded
         count = 0
         for j, (c, rows) in enumerate(zip(self.constraints, self._row_slices, strict=True)):
             r = c.update(state)
             self.constraint_rows.append(r)
-            # The first constraint with bounds sets the box, the others narrow it.
-            if r.lower is not None:
-                if bounded:
-                    np.maximum(p.lower, r.lower, out=p.lower)
-                else:
-                    p.lower[:] = r.lower
-            if r.upper is not None:
-                if bounded:
-                    np.minimum(p.upper, r.upper, out=p.upper)
-                else:
-                    p.upper[:] = r.upper
-            if not bounded and (r.lower is not None or r.upper is not None):
-                if r.lower is None:
-                    p.lower[:] = -INFINITY
-                if r.upper is None:
-                    p.upper[:] = INFINITY
-                bounded = True
+            lower, upper = r.lower, r.upper
+            if lower is not None:
+                bounds[j, 0] = lower
+            if upper is not None:
+                bounds[j, 1] = upper
+            given = (lower is not None, upper is not None)
+            if given != self._given[j]:
+                self._given[j] = given
+                bounded[j] = given
             used, before = r.rows, self._used[j]
             if used > c.max_rows:
                 raise SolverError(f"constraint {c.name!r} gave {used} rows, more than max_rows={c.max_rows}")
@@ -250,10 +281,9 @@ class TaskQP:
                 p.C[rows.start + used : rows.start + before] = 0.0
                 p.row_lower[rows.start + used : rows.start + before] = -INFINITY
                 p.row_upper[rows.start + used : rows.start + before] = INFINITY
-            self._used[j] = used
-        if not bounded:
-            p.lower[:] = -INFINITY
-            p.upper[:] = INFINITY
+            if used != before:
+                self._used[j] = used
+        _box(bounds, bounded, p.lower, p.upper)  # the constraints' bounds intersected
         # A row asking more than any q̈ in the box can give (a pair already inside its safety distance
         # with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
         # whole QP infeasible; it asks for the most the box allows instead, and is counted.
@@ -313,16 +343,21 @@ class TaskQP:
         _clip(result.x, problem.lower, problem.upper)
         return result.x
 
-    def active_rows(self, x: np.ndarray, tol: float = 1e-6) -> list[int]:
-        """Per constraint, how many of its bounds and rows are active at x."""
+    def log_scalars(self, x: np.ndarray, out: np.ndarray, tol: float = 1e-6) -> None:
+        """Into ``out``: each task's ‖e‖ (task order), then per constraint how many of its bounds and rows
+        are active at x (within ``tol``) as the last build gave them."""
         p = self.problem
-        counts = []
-        for r, rows in zip(self.constraint_rows, self._row_slices, strict=True):
-            n = 0
-            if r.lower is not None or r.upper is not None:
-                lower = r.lower if r.lower is not None else self._minus_inf
-                n += _active_bounds(x, lower, r.upper if r.upper is not None else self._plus_inf, tol)
-            if r.rows:
-                n += _active_rows(p.C, x, p.row_lower, p.row_upper, rows.start, rows.start + r.rows, tol)
-            counts.append(n)
-        return counts
+        _log_scalars(
+            self._errors,
+            self._error_slices,
+            x,
+            self._bounds,
+            self._bounded,
+            p.C,
+            p.row_lower,
+            p.row_upper,
+            self._row_start,
+            self._used,
+            tol,
+            out,
+        )
