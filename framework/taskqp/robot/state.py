@@ -29,6 +29,9 @@ class RobotState:
         self._mass_valid = False
         self._geometry_valid = False
         self._geometry_data: pin.GeometryData | None = None
+        # Each frame's placement as a live reference into data.oMf (its storage never moves), kept:
+        # indexing the vector makes a new wrapper, ~0.5 µs a call.
+        self._placements: dict[int, pin.SE3] = {}
         self.update(self.q, self.v)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -42,7 +45,11 @@ class RobotState:
 
     # -- frames --------------------------------------------------------------------------------
     def frame_placement(self, frame_id: int) -> pin.SE3:
-        return self.data.oMf[frame_id]
+        """World placement of the frame at the last update (a live reference: copy it to keep it)."""
+        placement = self._placements.get(frame_id)
+        if placement is None:
+            placement = self._placements[frame_id] = self.data.oMf[frame_id]
+        return placement
 
     def frame_jacobian(self, frame_id: int, reference: pin.ReferenceFrame = LWA) -> np.ndarray:
         """6×nv, linear rows first."""

@@ -287,8 +287,10 @@ class TaskQP:
         # A row asking more than any q̈ in the box can give (a pair already inside its safety distance
         # with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
         # whole QP infeasible; it asks for the most the box allows instead, and is counted.
-        self.relaxed_rows = _relax(
-            p.C, p.lower, p.upper, p.row_lower, p.row_upper, used_rows[:count], self._relaxed
+        self.relaxed_rows = (
+            _relax(p.C, p.lower, p.upper, p.row_lower, p.row_upper, used_rows[:count], self._relaxed)
+            if count
+            else 0
         )
         if self.relaxed_rows:
             self._report_relaxation()

@@ -30,7 +30,8 @@ NonNegative = Annotated[float, Field(ge=0)]
 
 
 @numba.njit(
-    "void(f8[:], f8[:, :], f8[:], f8[:], f8[:], f8[:], f8, f8, f8[:], b1[:], f8[:], f8[:], f8[:, :], f8[:])",
+    "void(f8[:], f8[:, :], f8[:], f8[:], f8[:], f8[:], f8, f8, f8, f8[:], b1[:], f8[:], f8[:], f8[:, :], "
+    "f8[:])",
     cache=True,
 )
 def _rows(
@@ -42,7 +43,8 @@ def _rows(
     jdot_qdot: np.ndarray,
     stiffness: float,
     damping: float,
-    scale: np.ndarray,
+    root_weight: float,
+    dim_weight: np.ndarray,
     unselected: np.ndarray,
     error_velocity: np.ndarray,
     desired: np.ndarray,
@@ -51,19 +53,20 @@ def _rows(
 ) -> None:
     """:meth:`Task.update`'s law, one row at a time (compiled: the same with numpy is ~10 small-array
     calls): ė = J q̇ − v_ref with the full J, then J's ``unselected`` columns zeroed (in place),
-    a* = −K e − D ė + a_ref, A = scale J, b = scale (a* − J̇q̇)."""
+    a* = −K e − D ė + a_ref, A = s J, b = s (a* − J̇q̇) with s = √w · dim_weight."""
     for i in range(error.shape[0]):
+        scale = root_weight * dim_weight[i]
         e_dot = 0.0
         for j in range(J.shape[1]):
             e_dot += J[i, j] * v[j]
         e_dot -= ref_velocity[i]
         error_velocity[i] = e_dot
         desired[i] = error[i] * -stiffness - damping * e_dot + ref_acceleration[i]
-        b[i] = (desired[i] - jdot_qdot[i]) * scale[i]
+        b[i] = (desired[i] - jdot_qdot[i]) * scale
         for j in range(J.shape[1]):
             if unselected[j]:
                 J[i, j] = 0.0
-            A[i, j] = J[i, j] * scale[i]
+            A[i, j] = J[i, j] * scale
 
 
 class TaskConfig(BaseModel):
@@ -155,7 +158,8 @@ class Task(ABC):
             self.jdot_qdot,
             self.stiffness,
             self.damping,
-            math.sqrt(self.weight) * self.dim_weight,
+            math.sqrt(self.weight),
+            self.dim_weight,
             self._none_unselected if self._unselected is None else self._unselected,
             self.error_velocity,
             self.desired_acceleration,

@@ -90,6 +90,7 @@ class PostureTask(Task):
             self.target[i] = value
             self._given[i] = True
         self._identity = np.eye(robot.nv)
+        self.jacobian[:] = self._identity
         self.overridden = np.zeros(robot.nv, dtype=bool)  # joints whose reference is overridden
         self._override = np.zeros(robot.nv)  # rad, where overridden
         self._share = np.ones(robot.nv)  # of the override in the tracked target, where overridden
@@ -148,7 +149,8 @@ class PostureTask(Task):
     def compute(self, state: RobotState) -> None:
         _tracked(self.target, self.overridden, self._override, self._share, self._target_now)
         np.subtract(state.q, self._target_now, out=self.error)
-        self.jacobian[:] = self._identity  # J = I (the last update may have masked it); J̇q̇ = 0
+        if self._unselected is not None:  # J = I (set at start; J̇q̇ = 0), where the last update masked it
+            self.jacobian[:] = self._identity
 
     def update(self, state: RobotState) -> None:
         """:meth:`Task.update` for J = I: one compiled loop, and A rewritten only when needed; the
