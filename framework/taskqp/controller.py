@@ -61,13 +61,44 @@ def _integrate(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, dt: float) ->
         q[j] += qdot[j] * dt
 
 
-@numba.njit(f"void(UniTuple(int64, {len(STAGES)}), int64, f8[:])", cache=True)
-def _stage_times(ticks: tuple[int, ...], log_ns: int, out: np.ndarray) -> None:
-    """µs per stage from the clock readings at each stage's start and at write's end (ns), the log
+@numba.njit(
+    "void(f8[:], int64[:], f8, f8, f8, f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], "
+    f"UniTuple(int64, {len(STAGES)}), int64)",
+    cache=True,
+)
+def _fill_row(
+    row: np.ndarray,
+    spans: np.ndarray,
+    time: float,
+    iteration: float,
+    seq: float,
+    q: np.ndarray,
+    q_d: np.ndarray,
+    qdot_d: np.ndarray,
+    qddot_d: np.ndarray,
+    tau_d: np.ndarray,
+    solver: np.ndarray,
+    ticks: tuple[int, ...],
+    log_ns: int,
+) -> None:
+    """The controller's own part of a log row, in one compiled call: t, iteration, seq and the five
+    joint vectors from the start; the four ``solver`` values at ``spans[0]``; at ``spans[1]`` the µs
+    of each stage from the clock readings at each stage's start and at write's end (ns), the log
     stage's being the last one measured (the previous step's)."""
+    row[0], row[1], row[2] = time, iteration, seq
+    n = q.shape[0]
+    for j in range(n):
+        row[3 + j] = q[j]
+        row[3 + n + j] = q_d[j]
+        row[3 + 2 * n + j] = qdot_d[j]
+        row[3 + 3 * n + j] = qddot_d[j]
+        row[3 + 4 * n + j] = tau_d[j]
+    for i in range(solver.shape[0]):
+        row[spans[0] + i] = solver[i]
+    at = spans[1]
     for i in range(len(ticks) - 1):
-        out[i] = (ticks[i + 1] - ticks[i]) * 1e-3
-    out[len(ticks) - 1] = log_ns * 1e-3
+        row[at + i] = (ticks[i + 1] - ticks[i]) * 1e-3
+    row[at + len(ticks) - 1] = log_ns * 1e-3
 
 
 def _build(
@@ -405,26 +436,39 @@ class Controller:
         nv = self.robot.nv
         vectors = 3 + 5 * nv
         scalars = vectors + len(self.tasks) + len(self.constraints)
-        self._log_spans = (vectors, scalars, scalars + 4, scalars + 4 + len(STAGES))
+        self._log_spans = (vectors, scalars)
+        self._log_at = np.array([scalars, scalars + 4], dtype=np.int64)  # the solver's values, the times
+        self._log_solver = np.zeros(4)  # ok, iterations, failures, relaxed rows
         return cols
 
     def _log_row(self) -> None:
         assert self.log is not None and self.sensors is not None
         row = self.log.row()
-        row[0], row[1], row[2] = self.time, self.iteration, self.sensors.seq
-        vectors, scalars, solver, times = self._log_spans
-        np.concatenate((self.q_measured, self.q_d, self.qdot_d, self.qddot_d, self.tau_d), out=row[3:vectors])
+        vectors, scalars = self._log_spans
         failed = self.solver_failed
+        last = self.qp.last
+        solver = self._log_solver
+        solver[0] = 0.0 if failed else 1.0
+        solver[1] = last.iterations if last is not None else 0
+        solver[2] = self.solver_failures
+        solver[3] = self.qp.relaxed_rows
+        _fill_row(
+            row,
+            self._log_at,
+            self.time,
+            self.iteration,
+            self.sensors.seq,
+            self.q_measured,
+            self.q_d,
+            self.qdot_d,
+            self.qddot_d,
+            self.tau_d,
+            solver,
+            self._ticks,
+            self._log_ns,
+        )
         self.qp.log_scalars(self.qddot_d, row[vectors:scalars])
         if failed:  # no constraint is active on a held command
             row[vectors + len(self.tasks) : scalars] = 0.0
-        last = self.qp.last
-        row[scalars:solver] = (
-            0.0 if failed else 1.0,
-            last.iterations if last is not None else 0,
-            self.solver_failures,
-            self.qp.relaxed_rows,
-        )
-        _stage_times(self._ticks, self._log_ns, row[solver:times])
         for source, pick, start, stop in self._log_sources:
             row[start:stop] = pick(source.log_values())

@@ -87,6 +87,7 @@ class Compliance(Plugin):
         self.last_contact = np.full(n, -np.inf)  # s, controller time of the last flagged step
         self._columns = np.zeros(n, dtype=int)  # of our joints in the observer's arrays
         self.contacts = 0  # joint-level contact onsets since start
+        self._log_keys = [f"phase.{j}" for j in self.joints] + ["contacts"]  # made once: logged every step
 
     def reset(self, ctrl: Controller) -> None:
         prefix, store = self.cfg.observer, ctrl.datastore
@@ -136,6 +137,4 @@ class Compliance(Plugin):
         self.task.release(idx[~engaged])
 
     def log_values(self) -> dict[str, float]:
-        values = {f"phase.{j}": float(p) for j, p in zip(self.joints, self.phase, strict=True)}
-        values["contacts"] = float(self.contacts)
-        return values
+        return dict(zip(self._log_keys, [*self.phase.astype(float).tolist(), float(self.contacts)], strict=True))

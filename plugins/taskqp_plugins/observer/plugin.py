@@ -110,6 +110,13 @@ class ContactObserver(Plugin):
         self._regular_seq = 0  # of the last state that came without a gap
         self._hold = 0  # cycles held off after the last gap
         self.gaps = 0  # states that came after a gap, since the start
+        # The log's keys and where each value sits in _log_values, made once (the log asks every step).
+        kinds = ("r", "eps", "eps_exp", "contact", "delta")
+        self._log_keys = [f"{kind}.{j}" for j in self.joints for kind in kinds] + ["held_off", "gaps"]
+        self._log_values = np.zeros(len(kinds) * n + 2)  # the per-joint arrays one after the other, then two
+        self._log_order = np.array(
+            [k * n + i for i in range(n) for k in range(len(kinds))] + [len(kinds) * n, len(kinds) * n + 1]
+        )
 
     def _load(
         self, config: ContactObserverConfig, controller: Controller
@@ -259,13 +266,11 @@ class ContactObserver(Plugin):
         self._run += 1
 
     def log_values(self) -> dict[str, float]:
-        out: dict[str, float] = {}
-        for i, j in enumerate(self.joints):
-            out[f"r.{j}"] = float(self.residual[i])
-            out[f"eps.{j}"] = float(self.eps[i])
-            out[f"eps_exp.{j}"] = float(self.eps_expected[i])
-            out[f"contact.{j}"] = float(self.contact[i])
-            out[f"delta.{j}"] = float(self.delta[i])  # rad: the threshold the flag used, for readers
-        out["held_off"] = float(self.held_off)
-        out["gaps"] = float(self.gaps)
-        return out
+        """Per joint r, eps, eps_exp, contact (0/1) and delta (rad: the threshold the flag used, for
+        readers), then held_off (0/1) and gaps."""
+        values = self._log_values
+        np.concatenate(
+            (self.residual, self.eps, self.eps_expected, self.contact, self.delta, (self.held_off, self.gaps)),
+            out=values,
+        )
+        return dict(zip(self._log_keys, values[self._log_order].tolist(), strict=True))
