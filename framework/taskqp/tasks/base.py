@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import Annotated, ClassVar
+from typing import Annotated, Any, ClassVar
 
 import numba
 import numpy as np
@@ -29,11 +29,12 @@ from taskqp.robot.state import RobotState
 NonNegative = Annotated[float, Field(ge=0)]
 
 
-@numba.njit(
-    "void(f8[:], f8[:, :], f8[:], f8[:], f8[:], f8[:], f8, f8, f8, f8[:], b1[:], f8[:], f8[:], f8[:, :], "
-    "f8[:])",
-    cache=True,
+LAW_TYPES = (
+    "f8[:], f8[:, :], f8[:], f8[:], f8[:], f8[:], f8, f8, f8, f8[:], b1[:], f8[:], f8[:], f8[:, :], f8[:]"
 )
+
+
+@numba.njit(f"void({LAW_TYPES})", cache=True)
 def _rows(
     error: np.ndarray,
     J: np.ndarray,
@@ -147,9 +148,13 @@ class Task(ABC):
     def update(self, state: RobotState) -> None:
         """Compute e, J, J̇q̇, then a* and the weighted rows (A, b)."""
         self.compute(state)
+        _rows(*self._law(state))
+
+    def _law(self, state: RobotState) -> tuple[Any, ...]:
+        """The arguments of the law's kernel (:func:`_rows`), for subclasses that fuse it with their own."""
         # ė from the full J: the damping acts on the error's real rate, whichever joints move it;
         # only the rows are restricted to the selected joints.
-        _rows(
+        return (
             self.error,
             self.jacobian,
             state.v,

@@ -2,13 +2,59 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pinocchio as pin
 from pydantic import model_validator
 
 from taskqp.robot.model import RobotModel
-from taskqp.robot.state import RobotState
-from taskqp.tasks.base import Task, TaskConfig
+from taskqp.robot.state import LOCAL, RobotState
+from taskqp.tasks.base import LAW_TYPES, Task, TaskConfig, _rows
+from taskqp.tasks.lie import frame_log
+
+
+@numba.njit(f"void(f8[:, :], f8[:, :], f8[:, :], f8[:], {LAW_TYPES})", cache=True)
+def _log_rows(
+    target: np.ndarray,
+    placement: np.ndarray,
+    body_jacobian: np.ndarray,
+    body_drift: np.ndarray,
+    error: np.ndarray,
+    jacobian: np.ndarray,
+    v: np.ndarray,
+    ref_velocity: np.ndarray,
+    ref_acceleration: np.ndarray,
+    jdot_qdot: np.ndarray,
+    stiffness: float,
+    damping: float,
+    root_weight: float,
+    dim_weight: np.ndarray,
+    unselected: np.ndarray,
+    error_velocity: np.ndarray,
+    desired: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """:func:`lie.frame_log` (e, J, J̇q̇) then the task law (:func:`base._rows`) in one call: frame_log's
+    first four arguments, then the law's."""
+    frame_log(target, placement, body_jacobian, body_drift, v, error, jacobian, jdot_qdot)
+    _rows(
+        error,
+        jacobian,
+        v,
+        ref_velocity,
+        ref_acceleration,
+        jdot_qdot,
+        stiffness,
+        damping,
+        root_weight,
+        dim_weight,
+        unselected,
+        error_velocity,
+        desired,
+        A,
+        b,
+    )
 
 
 class FrameTaskConfig(TaskConfig):
@@ -72,3 +118,30 @@ class FrameTask(Task):
 
     def set_target(self, target: pin.SE3) -> None:
         self.target = target.copy()
+
+
+class LogFrameTask(FrameTask):
+    """A frame task whose error is a log map (:func:`lie.frame_log`) on ``body_rows`` of the frame's
+    LOCAL Jacobian and drift: all six for log₆, the angular three for log₃."""
+
+    body_rows: slice
+
+    def _frame(self, state: RobotState) -> tuple[np.ndarray, ...]:
+        rows = self.body_rows
+        return (
+            self.target.homogeneous,
+            state.frame_placement(self.frame_id).homogeneous,
+            state.frame_jacobian(self.frame_id, LOCAL)[rows],
+            state.frame_drift(self.frame_id, LOCAL)[rows],
+        )
+
+    def compute(self, state: RobotState) -> None:
+        frame_log(*self._frame(state), state.v, self.error, self.jacobian, self.jdot_qdot)
+
+    def update(self, state: RobotState) -> None:
+        """:meth:`Task.update` as one compiled call (frame_log, then the law), unless a subclass
+        computes e, J, J̇q̇ its own way."""
+        if type(self).compute is not LogFrameTask.compute:
+            super().update(state)
+            return
+        _log_rows(*self._frame(state), *self._law(state))

@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 from taskqp.robot.model import RobotModel
-from taskqp.robot.state import LOCAL, RobotState
-from taskqp.tasks.frame import FrameTask, OrientationTargetConfig
-from taskqp.tasks.lie import frame_log
+from taskqp.tasks.frame import LogFrameTask, OrientationTargetConfig
 
 
-class OrientationTask(FrameTask):
+class OrientationTask(LogFrameTask):
     """3-D. With ω = J_ω q̇ the body angular velocity (angular rows of the LOCAL Jacobian), the error
     moves as ė = Jlog₃ ω, so J = Jlog₃ J_ω and J̇q̇ = Jlog₃ J̇_ω q̇ + (d/dt Jlog₃) ω. Jlog₃ = I only
     at e = 0: without it the damping is wrong at large errors."""
@@ -17,16 +15,5 @@ class OrientationTask(FrameTask):
 
     def __init__(self, config: OrientationTargetConfig, robot: RobotModel) -> None:
         self.dim = 3
+        self.body_rows = slice(3, 6)
         super().__init__(config, robot)
-
-    def compute(self, state: RobotState) -> None:
-        frame_log(  # one compiled call (lie.py), on the angular rows
-            self.target.homogeneous,
-            state.frame_placement(self.frame_id).homogeneous,
-            state.frame_jacobian(self.frame_id, LOCAL)[3:],
-            state.frame_drift(self.frame_id, LOCAL)[3:],
-            state.v,
-            self.error,
-            self.jacobian,
-            self.jdot_qdot,
-        )

@@ -35,11 +35,32 @@ def _tracked(
             out[i] = target[i]
 
 
+@numba.njit("void(f8[:], f8[:], b1[:], f8[:], f8[:], f8[:], f8[:])", cache=True)
+def _error(
+    q: np.ndarray,
+    target: np.ndarray,
+    overridden: np.ndarray,
+    override: np.ndarray,
+    share: np.ndarray,
+    tracked: np.ndarray,
+    error: np.ndarray,
+) -> None:
+    """e = q − the target tracked (:func:`_tracked`, into ``tracked``), into ``error`` (rad)."""
+    _tracked(target, overridden, override, share, tracked)
+    for i in range(q.shape[0]):
+        error[i] = q[i] - tracked[i]
+
+
 @numba.njit(
-    "void(f8[:], f8[:], f8[:], f8[:], b1[:], f8[:], f8[:], f8, f8, f8[:], f8[:], f8[:], f8[:])",
+    "void(f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], b1[:], f8[:], f8[:], f8, f8, f8[:], f8[:], "
+    "f8[:], f8[:])",
     cache=True,
 )
 def _rows(
+    q: np.ndarray,
+    target: np.ndarray,
+    override: np.ndarray,
+    tracked: np.ndarray,
     error: np.ndarray,
     v: np.ndarray,
     ref_velocity: np.ndarray,
@@ -57,7 +78,9 @@ def _rows(
     """Task.update's law for J = I, J̇q̇ = 0, one joint at a time (compiled: the same with numpy is ~10
     small-array calls): ė = q̇ − v_ref (all joints, as Task.update), a* = −K e − D ė + a_ref, b = scale a*.
     The generator's feed-forward weighs like its reference: an overridden joint keeps (1 − share) of it;
-    an override with its own gain k (≥ 0, damped by 2√k) weighs it with the task's by the same share."""
+    an override with its own gain k (≥ 0, damped by 2√k) weighs it with the task's by the same share.
+    e is computed first, by :func:`_error`."""
+    _error(q, target, overridden, override, share, tracked, error)
     for i in range(error.shape[0]):
         k, d, keep = stiffness, damping, 1.0
         if overridden[i]:
@@ -147,23 +170,28 @@ class PostureTask(Task):
             self.target[:] = target
 
     def compute(self, state: RobotState) -> None:
-        _tracked(self.target, self.overridden, self._override, self._share, self._target_now)
-        np.subtract(state.q, self._target_now, out=self.error)
+        _error(
+            state.q, self.target, self.overridden, self._override, self._share, self._target_now, self.error
+        )
         if self._unselected is not None:  # J = I (set at start; J̇q̇ = 0), where the last update masked it
             self.jacobian[:] = self._identity
 
     def update(self, state: RobotState) -> None:
         """:meth:`Task.update` for J = I: one compiled loop, and A rewritten only when needed; the
         generator's ``ref_velocity``/``ref_acceleration`` are left as it wrote them."""
-        self.compute(state)
         if self._unselected is not None:  # as Task.update leaves J: rows on the selected joints only
+            self.jacobian[:] = self._identity
             self.jacobian[:, self._unselected] = 0.0
         if self._rows_of != (id(self.A), self.weight):  # a new weight, or the solver gave new buffers
             self._scale = math.sqrt(self.weight) * self.dim_weight
             self.A[:] = np.diag(self._scale * self._selected)
             self._rows_of = (id(self.A), self.weight)
             self.rows_version += 1
-        _rows(
+        _rows(  # e as compute() gives it, then the rows
+            state.q,
+            self.target,
+            self._override,
+            self._target_now,
             self.error,
             state.v,
             self.ref_velocity,
