@@ -93,6 +93,26 @@ def _box(bounds: np.ndarray, bounded: np.ndarray, lower: np.ndarray, upper: np.n
 
 
 @numba.njit(
+    "void(f8[:, :], f8[:], int64, f8[:, :], f8[:, :], f8[:], f8[:, :, :], b1[:, :], f8[:], f8[:])", cache=True
+)
+def _assemble(
+    A: np.ndarray,
+    b: np.ndarray,
+    first: int,
+    H_kept: np.ndarray,
+    H: np.ndarray,
+    g: np.ndarray,
+    bounds: np.ndarray,
+    bounded: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> None:
+    """:func:`_cost` and :func:`_box` in one call."""
+    _cost(A, b, first, H_kept, H, g)
+    _box(bounds, bounded, lower, upper)
+
+
+@numba.njit(
     "void(f8[:], int64[:, :], f8[:], f8[:, :, :], b1[:, :], f8[:, :], f8[:], f8[:], int64[:], int64[:], f8, "
     "f8[:])",
     cache=True,
@@ -251,7 +271,6 @@ class TaskQP:
             np.matmul(self._A_constant.T, self._A_constant, out=self._H_constant)
             self._H_constant.flat[:: self.nv + 1] += self.config.regularization
             self._constant_versions = versions
-        _cost(self._A, self._b, self._first_varying, self._H_constant, p.H, p.g)
         self.constraint_rows = []
         used_rows, bounds, bounded = self._used_rows, self._bounds, self._bounded
         count = 0
@@ -283,7 +302,19 @@ class TaskQP:
                 p.row_upper[rows.start + used : rows.start + before] = INFINITY
             if used != before:
                 self._used[j] = used
-        _box(bounds, bounded, p.lower, p.upper)  # the constraints' bounds intersected
+        # H, g from the rows; the box from the constraints' bounds, intersected.
+        _assemble(
+            self._A,
+            self._b,
+            self._first_varying,
+            self._H_constant,
+            p.H,
+            p.g,
+            bounds,
+            bounded,
+            p.lower,
+            p.upper,
+        )
         # A row asking more than any q̈ in the box can give (a pair already inside its safety distance
         # with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
         # whole QP infeasible; it asks for the most the box allows instead, and is counted.
