@@ -33,7 +33,7 @@ from taskqp.log import ParquetLog
 from taskqp.plugin import Plugin
 from taskqp.robot.model import RobotModel, load_robot
 from taskqp.robot.state import RobotState
-from taskqp.solver.qp import TaskQP
+from taskqp.solver.qp import ACTIVE, LOG_TYPES, TaskQP, _log_scalars
 from taskqp.tasks.base import Task
 from taskqp.yamlio import require_finite
 
@@ -63,12 +63,12 @@ def _integrate(q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray, dt: float) ->
 
 @numba.njit(
     "void(f8[:], int64[:], f8, f8, f8, f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], "
-    f"UniTuple(int64, {len(STAGES)}), int64)",
+    f"UniTuple(int64, {len(STAGES)}), int64, b1, {LOG_TYPES})",
     cache=True,
 )
 def _fill_row(
     row: np.ndarray,
-    spans: np.ndarray,
+    at: np.ndarray,
     time: float,
     iteration: float,
     seq: float,
@@ -80,11 +80,22 @@ def _fill_row(
     solver: np.ndarray,
     ticks: tuple[int, ...],
     log_ns: int,
+    failed: bool,
+    errors: np.ndarray,
+    error_slices: np.ndarray,
+    bounds: np.ndarray,
+    bounded: np.ndarray,
+    C: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    row_start: np.ndarray,
+    rows_used: np.ndarray,
 ) -> None:
-    """The controller's own part of a log row, in one compiled call: t, iteration, seq and the five
-    joint vectors from the start; the four ``solver`` values at ``spans[0]``; at ``spans[1]`` the µs
-    of each stage from the clock readings at each stage's start and at write's end (ns), the log
-    stage's being the last one measured (the previous step's)."""
+    """The controller's part of a log row, in one compiled call: t, iteration, seq and the five joint
+    vectors from the start; from ``at[0]`` the tasks' ‖e‖ and the constraints' active counts
+    (:func:`_log_scalars` on TaskQP.log_arrays, zero counts on a held step); the four ``solver`` values
+    at ``at[1]``; at ``at[2]`` the µs of each stage from the clock readings at each stage's start and
+    at write's end (ns), the log stage's being the last one measured (the previous step's)."""
     row[0], row[1], row[2] = time, iteration, seq
     n = q.shape[0]
     for j in range(n):
@@ -93,12 +104,28 @@ def _fill_row(
         row[3 + 2 * n + j] = qdot_d[j]
         row[3 + 3 * n + j] = qddot_d[j]
         row[3 + 4 * n + j] = tau_d[j]
+    scalars = row[at[0] : at[1]]
+    _log_scalars(
+        qddot_d,
+        errors,
+        error_slices,
+        bounds,
+        bounded,
+        C,
+        row_lower,
+        row_upper,
+        row_start,
+        rows_used,
+        ACTIVE,
+        scalars,
+    )
+    if failed:  # no constraint is active on a held command
+        scalars[error_slices.shape[0] :] = 0.0
     for i in range(solver.shape[0]):
-        row[spans[0] + i] = solver[i]
-    at = spans[1]
+        row[at[1] + i] = solver[i]
     for i in range(len(ticks) - 1):
-        row[at + i] = (ticks[i + 1] - ticks[i]) * 1e-3
-    row[at + len(ticks) - 1] = log_ns * 1e-3
+        row[at[2] + i] = (ticks[i + 1] - ticks[i]) * 1e-3
+    row[at[2] + len(ticks) - 1] = log_ns * 1e-3
 
 
 def _build(
@@ -436,15 +463,15 @@ class Controller:
         nv = self.robot.nv
         vectors = 3 + 5 * nv
         scalars = vectors + len(self.tasks) + len(self.constraints)
-        self._log_spans = (vectors, scalars)
-        self._log_at = np.array([scalars, scalars + 4], dtype=np.int64)  # the solver's values, the times
+        # Where the tasks' and constraints' scalars, the solver's values and the times start.
+        self._log_at = np.array([vectors, scalars, scalars + 4], dtype=np.int64)
+        self._log_qp = self.qp.log_arrays()
         self._log_solver = np.zeros(4)  # ok, iterations, failures, relaxed rows
         return cols
 
     def _log_row(self) -> None:
         assert self.log is not None and self.sensors is not None
         row = self.log.row()
-        vectors, scalars = self._log_spans
         failed = self.solver_failed
         last = self.qp.last
         solver = self._log_solver
@@ -466,9 +493,8 @@ class Controller:
             solver,
             self._ticks,
             self._log_ns,
+            failed,
+            *self._log_qp,
         )
-        self.qp.log_scalars(self.qddot_d, row[vectors:scalars])
-        if failed:  # no constraint is active on a held command
-            row[vectors + len(self.tasks) : scalars] = 0.0
         for source, pick, start, stop in self._log_sources:
             row[start:stop] = pick(source.log_values())

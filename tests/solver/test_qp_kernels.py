@@ -76,7 +76,7 @@ def test_log_scalars_match_numpy() -> None:
         ends = np.cumsum(dims)
         slices = np.stack([ends - dims, ends], axis=1)[::-1].copy()  # not in stack order
         out = np.full(len(dims) + k, np.nan)
-        _log_scalars(errors, slices, x, bounds, bounded, C, row_lower, row_upper, row_start, used, tol, out)
+        _log_scalars(x, errors, slices, bounds, bounded, C, row_lower, row_upper, row_start, used, tol, out)
         for t, (a, b) in enumerate(slices):
             assert out[t] == pytest.approx(np.linalg.norm(errors[a:b]), rel=1e-15)
         for j in range(k):

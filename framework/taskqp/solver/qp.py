@@ -112,15 +112,18 @@ def _assemble(
     _box(bounds, bounded, lower, upper)
 
 
-@numba.njit(
-    "void(f8[:], int64[:, :], f8[:], f8[:, :, :], b1[:, :], f8[:, :], f8[:], f8[:], int64[:], int64[:], f8, "
-    "f8[:])",
-    cache=True,
+ACTIVE = 1e-6  # a bound or row within this of x (rad/s², the rows' units) counts as active in the log
+
+LOG_TYPES = (
+    "f8[:], int64[:, :], f8[:, :, :], b1[:, :], f8[:, :], f8[:], f8[:], int64[:], int64[:]"  # log_arrays
 )
+
+
+@numba.njit(f"void(f8[:], {LOG_TYPES}, f8, f8[:])", cache=True)
 def _log_scalars(
+    x: np.ndarray,
     errors: np.ndarray,
     error_slices: np.ndarray,
-    x: np.ndarray,
     bounds: np.ndarray,
     bounded: np.ndarray,
     C: np.ndarray,
@@ -376,14 +379,14 @@ class TaskQP:
         _clip(result.x, problem.lower, problem.upper)
         return result.x
 
-    def log_scalars(self, x: np.ndarray, out: np.ndarray, tol: float = 1e-6) -> None:
-        """Into ``out``: each task's ‖e‖ (task order), then per constraint how many of its bounds and rows
-        are active at x (within ``tol``) as the last build gave them."""
+    def log_arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays :func:`_log_scalars` reads after x (the same objects for this TaskQP's life): the
+        stacked errors and each task's slice of them, each constraint's bounds, which it gave, the
+        rows and their bounds, each constraint's first row and rows used at the last build."""
         p = self.problem
-        _log_scalars(
+        return (
             self._errors,
             self._error_slices,
-            x,
             self._bounds,
             self._bounded,
             p.C,
@@ -391,6 +394,4 @@ class TaskQP:
             p.row_upper,
             self._row_start,
             self._used,
-            tol,
-            out,
         )
