@@ -448,16 +448,21 @@ class Controller:
         cols += [f"active.{name}" for name in self.constraints]
         cols += ["solver.ok", "solver.iterations", "solver.failures", "solver.relaxed_rows"]
         cols += [f"time.{s}" for s in STAGES]
-        # Plugins' and the interface's own scalars, under "<plugin name>." and "interface.": each
-        # source's values picked in column order by one itemgetter (a scalar for one key), into its
-        # span of the row.
-        self._log_sources: list[tuple[Plugin | RobotInterface, itemgetter[Any], int, int]] = []
+        # Plugins' and the interface's own scalars, under "<plugin name>." and "interface.", each
+        # source's into its span of the row: by its log_into, or picked from its dict in column order
+        # by one itemgetter (a scalar for one key).
+        self._log_sources: list[tuple[Callable[[], Any] | None, Any, int, int]] = []
         sources: list[Plugin | RobotInterface] = [*self.plugins, self.interface]
         for source in sources:
             keys = list(source.log_values())
             if keys:
                 prefix = source.name if isinstance(source, Plugin) else "interface"
-                self._log_sources.append((source, itemgetter(*keys), len(cols), len(cols) + len(keys)))
+                into = source.log_into if isinstance(source, Plugin) else None
+                self._log_sources.append(
+                    (None, into, len(cols), len(cols) + len(keys))
+                    if into is not None
+                    else (source.log_values, itemgetter(*keys), len(cols), len(cols) + len(keys))
+                )
                 cols += [f"{prefix}.{k}" for k in keys]
         # Spans of the row: the vectors, the tasks' and constraints' scalars, the solver's, the times.
         nv = self.robot.nv
@@ -496,5 +501,8 @@ class Controller:
             failed,
             *self._log_qp,
         )
-        for source, pick, start, stop in self._log_sources:
-            row[start:stop] = pick(source.log_values())
+        for values, pick, start, stop in self._log_sources:
+            if values is None:
+                pick(row[start:stop])
+            else:
+                row[start:stop] = pick(values())

@@ -8,8 +8,10 @@ called again to restart) → each step ``before(ctrl)`` after sensors are read a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, ClassVar
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 if TYPE_CHECKING:
@@ -48,5 +50,10 @@ class Plugin:
         """The QP failed this iteration; the controller holds the last command."""
 
     def log_values(self) -> dict[str, Any]:
-        """Scalars added to the log row as ``<plugin name>.<key>`` (called after ``after``)."""
+        """Scalars added to the log row as ``<plugin name>.<key>`` (called after ``after``); the
+        controller reads the keys once, when it opens the log."""
         return {}
+
+    log_into: Callable[[np.ndarray], None] | None = None
+    """Optional: writes ``log_values()``'s values, in its key order, into the row's slice ``out``
+    (float64), which the controller then calls each step instead of building the dict."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 import pinocchio as pin
@@ -126,7 +128,7 @@ class LogFrameTask(FrameTask):
 
     body_rows: slice
 
-    def _frame(self, state: RobotState) -> tuple[np.ndarray, ...]:
+    def _frame(self, state: RobotState) -> tuple[Any, Any, Any, Any]:
         rows = self.body_rows
         return (
             self.target.homogeneous,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 
@@ -82,7 +84,7 @@ class PositionTask(FrameTask):
         self.dim = 3
         super().__init__(config, robot)
 
-    def _frame(self, state: RobotState) -> tuple[np.ndarray, ...]:
+    def _frame(self, state: RobotState) -> tuple[Any, Any, Any, Any]:
         return (
             self.target.homogeneous,
             state.frame_placement(self.frame_id).homogeneous,

@@ -137,4 +137,11 @@ class Compliance(Plugin):
         self.task.release(idx[~engaged])
 
     def log_values(self) -> dict[str, float]:
-        return dict(zip(self._log_keys, [*self.phase.astype(float).tolist(), float(self.contacts)], strict=True))
+        values = np.empty(len(self._log_keys))
+        self.log_into(values)
+        return dict(zip(self._log_keys, values.tolist(), strict=True))
+
+    def log_into(self, out: np.ndarray) -> None:
+        """log_values()'s values (each joint's phase, then contacts) into ``out``, without the dict."""
+        out[:-1] = self.phase
+        out[-1] = self.contacts

@@ -268,9 +268,14 @@ class ContactObserver(Plugin):
     def log_values(self) -> dict[str, float]:
         """Per joint r, eps, eps_exp, contact (0/1) and delta (rad: the threshold the flag used, for
         readers), then held_off (0/1) and gaps."""
-        values = self._log_values
+        values = np.empty(len(self._log_keys))
+        self.log_into(values)
+        return dict(zip(self._log_keys, values.tolist(), strict=True))
+
+    def log_into(self, out: np.ndarray) -> None:
+        """log_values()'s values into ``out``, without the dict (the log asks every step)."""
+        last = (float(self.held_off), float(self.gaps))
         np.concatenate(
-            (self.residual, self.eps, self.eps_expected, self.contact, self.delta, (self.held_off, self.gaps)),
-            out=values,
+            (self.residual, self.eps, self.eps_expected, self.contact, self.delta, last), out=self._log_values
         )
-        return dict(zip(self._log_keys, values[self._log_order].tolist(), strict=True))
+        np.take(self._log_values, self._log_order, out=out)
