@@ -267,8 +267,9 @@ def run_case(
             t0 = clock()
             ctrl.step()
             step_us[k] = (clock() - t0) * 1e-3
+            timings = ctrl.timings  # derived from the step's clock readings when read: once
             for s in STAGES:
-                stages[s][k] = ctrl.timings[s]
+                stages[s][k] = timings[s]
             rec.q.append(ctrl.state.q.copy())
             rec.v.append(ctrl.state.v.copy())
             rec.problems.append(ctrl.qp.problem.copy())
