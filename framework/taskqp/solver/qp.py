@@ -92,26 +92,6 @@ def _box(bounds: np.ndarray, bounded: np.ndarray, lower: np.ndarray, upper: np.n
             out[i] = value
 
 
-@numba.njit(
-    "void(f8[:, :], f8[:], int64, f8[:, :], f8[:, :], f8[:], f8[:, :, :], b1[:, :], f8[:], f8[:])", cache=True
-)
-def _assemble(
-    A: np.ndarray,
-    b: np.ndarray,
-    first: int,
-    H_kept: np.ndarray,
-    H: np.ndarray,
-    g: np.ndarray,
-    bounds: np.ndarray,
-    bounded: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-) -> None:
-    """:func:`_cost` and :func:`_box` in one call."""
-    _cost(A, b, first, H_kept, H, g)
-    _box(bounds, bounded, lower, upper)
-
-
 ACTIVE = 1e-6  # a bound or row within this of x (rad/s², the rows' units) counts as active in the log
 
 LOG_TYPES = (
@@ -200,6 +180,32 @@ def _check(
     return _first_empty(lower, upper)
 
 
+@numba.njit(
+    "int64(f8[:, :], f8[:], int64, f8[:, :], f8[:, :], f8[:], f8[:, :, :], b1[:, :], f8[:], f8[:], f8[:, :], "
+    "f8[:], f8[:])",
+    cache=True,
+)
+def _assemble(
+    A: np.ndarray,
+    b: np.ndarray,
+    first: int,
+    H_kept: np.ndarray,
+    H: np.ndarray,
+    g: np.ndarray,
+    bounds: np.ndarray,
+    bounded: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    C: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+) -> int:
+    """:func:`_cost` and :func:`_box`, then :func:`_check` of the whole problem, in one call."""
+    _cost(A, b, first, H_kept, H, g)
+    _box(bounds, bounded, lower, upper)
+    return _check(H, g, C, lower, upper, row_lower, row_upper)
+
+
 @numba.njit("void(f8[:], f8[:], f8[:])", cache=True)
 def _clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
     """x := clip(x, lower, upper) in place (compiled: np.clip's dispatch costs more than the work)."""
@@ -258,6 +264,7 @@ class TaskQP:
         self._relaxed = np.zeros(start, dtype=bool)
         self.constraint_rows: list[ConstraintRows] = []
         self.last: SolverResult | None = None
+        self._checked = NON_FINITE  # _check of the problem at the last build (none yet)
         # Counters for warnings and summaries (none is computed for the log on the hot path).
         self.relaxed_rows = 0  # rows brought within the box's reach at the last build
         self.relaxed_total = 0  # summed over builds since start
@@ -305,8 +312,9 @@ class TaskQP:
                 p.row_upper[rows.start + used : rows.start + before] = INFINITY
             if used != before:
                 self._used[j] = used
-        # H, g from the rows; the box from the constraints' bounds, intersected.
-        _assemble(
+        # H, g from the rows; the box from the constraints' bounds, intersected; then the data checked
+        # (the relaxation below moves finite row bounds only), for solve_built.
+        self._checked = _assemble(
             self._A,
             self._b,
             self._first_varying,
@@ -317,6 +325,9 @@ class TaskQP:
             bounded,
             p.lower,
             p.upper,
+            p.C,
+            p.row_lower,
+            p.row_upper,
         )
         # A row asking more than any q̈ in the box can give (a pair already inside its safety distance
         # with a Jacobian of 2 mm/rad, torque limits beyond the acceleration limits) would make the
@@ -361,7 +372,12 @@ class TaskQP:
         """Solve what :meth:`build` filled in."""
         p = problem
         # A backend given NaN or inf spends its whole iteration budget (seconds with proxsuite) and fails.
-        bad = _check(p.H, p.g, p.C, p.lower, p.upper, p.row_lower, p.row_upper)
+        # build() checked its own problem already.
+        bad = (
+            self._checked
+            if p is self.problem
+            else _check(p.H, p.g, p.C, p.lower, p.upper, p.row_lower, p.row_upper)
+        )
         if bad == NON_FINITE:
             raise SolverError("non-finite QP data (a task or constraint produced NaN or inf)", p.copy())
         if bad >= 0:
