@@ -30,7 +30,6 @@ from __future__ import annotations
 
 from typing import Annotated
 
-import numba
 import numpy as np
 from pydantic import Field
 
@@ -58,30 +57,6 @@ class ContactObserverConfig(PluginConfig):
     latency_cycles: Annotated[int, Field(ge=0)] | None = None  # default: the card's; raw: 1
     settle_cycles: Annotated[int, Field(ge=0)] = 10  # least regular cycles after a gap before flagging
     spread: bool = True  # threshold max(δ, κ · spread) where the card has a spread model; false: δ
-
-
-@numba.njit("void(f8[:], f8[:], f8[:], b1[:], f8[:], f8, f8, f8[:])", cache=True)
-def _log_into(
-    residual: np.ndarray,
-    eps: np.ndarray,
-    eps_expected: np.ndarray,
-    contact: np.ndarray,
-    delta: np.ndarray,
-    held_off: float,
-    gaps: float,
-    out: np.ndarray,
-) -> None:
-    """Per joint r, eps, eps_exp, contact (0/1), delta, then held_off and gaps, into ``out`` (compiled:
-    the log asks every step)."""
-    n = residual.shape[0]
-    for i in range(n):
-        out[5 * i] = residual[i]
-        out[5 * i + 1] = eps[i]
-        out[5 * i + 2] = eps_expected[i]
-        out[5 * i + 3] = 1.0 if contact[i] else 0.0
-        out[5 * i + 4] = delta[i]
-    out[5 * n] = held_off
-    out[5 * n + 1] = gaps
 
 
 class ContactObserver(Plugin):
@@ -135,9 +110,6 @@ class ContactObserver(Plugin):
         self._regular_seq = 0  # of the last state that came without a gap
         self._hold = 0  # cycles held off after the last gap
         self.gaps = 0  # states that came after a gap, since the start
-        # The log's keys, made once (the log asks every step), in _log_into's order.
-        kinds = ("r", "eps", "eps_exp", "contact", "delta")
-        self._log_keys = [f"{kind}.{j}" for j in self.joints for kind in kinds] + ["held_off", "gaps"]
 
     def _load(
         self, config: ContactObserverConfig, controller: Controller
@@ -287,21 +259,13 @@ class ContactObserver(Plugin):
         self._run += 1
 
     def log_values(self) -> dict[str, float]:
-        """Per joint r, eps, eps_exp, contact (0/1) and delta (rad: the threshold the flag used, for
-        readers), then held_off (0/1) and gaps."""
-        values = np.empty(len(self._log_keys))
-        self.log_into(values)
-        return dict(zip(self._log_keys, values.tolist(), strict=True))
-
-    def log_into(self, out: np.ndarray) -> None:
-        """log_values()'s values into ``out``, without the dict (the log asks every step)."""
-        _log_into(
-            self.residual,
-            self.eps,
-            self.eps_expected,
-            self.contact,
-            self.delta,
-            float(self.held_off),
-            float(self.gaps),
-            out,
-        )
+        out: dict[str, float] = {}
+        for i, j in enumerate(self.joints):
+            out[f"r.{j}"] = float(self.residual[i])
+            out[f"eps.{j}"] = float(self.eps[i])
+            out[f"eps_exp.{j}"] = float(self.eps_expected[i])
+            out[f"contact.{j}"] = float(self.contact[i])
+            out[f"delta.{j}"] = float(self.delta[i])  # rad: the threshold the flag used, for readers
+        out["held_off"] = float(self.held_off)
+        out["gaps"] = float(self.gaps)
+        return out
