@@ -3,9 +3,11 @@ target, the transition back to the generator's reference, and its configuration 
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from taskqp.config import ControllerConfig
@@ -239,3 +241,35 @@ def test_configuration_errors_name_the_key() -> None:
     )
     with pytest.raises(ConfigError, match=r"no observer publishes 'contact_observer\.joints'"):
         Controller(config, robot=robot("pepper")).run(0.1)
+
+
+def test_the_log_gets_each_steps_phases_and_contacts(tmp_path: Path) -> None:
+    """compliance writes its values into the log row (log_into): the columns hold, step by step, the
+    phases and contact count log_values() reports, which are the plugin's own."""
+    config = ControllerConfig.model_validate(
+        {
+            "robot": "pepper",
+            "timestep": DT,
+            "tasks": [{"type": "posture", "stiffness": 20.0}],
+            "constraints": [{"type": "joint_limits"}],
+            "plugins": [SEQUENCE, {"type": "compliance"}],
+        }
+    )
+    ctrl = Controller(config, robot=robot("pepper"), log_path=str(tmp_path / "log.parquet"))
+    ctrl.plugins[:0] = [ScriptedResidual(ctrl, push)]
+    compliance = ctrl.plugins[-1]
+    seen: list[dict[str, float]] = []
+    ctrl.start()
+    for _ in range(150):
+        ctrl.step()
+        values = compliance.log_values()
+        assert values == {
+            **{f"phase.{j}": float(p) for j, p in zip(compliance.joints, compliance.phase, strict=True)},
+            "contacts": float(compliance.contacts),
+        }
+        seen.append(values)
+    ctrl.stop()
+    table = pq.read_table(tmp_path / "log.parquet")
+    assert seen[-1]["contacts"] > 0 and any(v != 0.0 for v in seen[-1].values())  # contacts happened
+    for key in seen[0]:
+        np.testing.assert_array_equal(table[f"compliance.{key}"].to_numpy(), [v[key] for v in seen])
