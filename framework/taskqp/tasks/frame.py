@@ -1,29 +1,62 @@
-"""What the frame tasks share: a frame by name, a target placement from YAML, the log's curvature."""
+"""What the frame tasks share: a frame by name, a target placement from YAML."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from typing import Any
 
+import numba
 import numpy as np
 import pinocchio as pin
 from pydantic import model_validator
 
 from taskqp.robot.model import RobotModel
-from taskqp.robot.state import RobotState
-from taskqp.tasks.base import Task, TaskConfig
+from taskqp.robot.state import LOCAL, RobotState
+from taskqp.tasks.base import LAW_TYPES, Task, TaskConfig, _rows
+from taskqp.tasks.lie import frame_log
 
-CURVATURE_STEP = 1e-3  # ‖h ν‖ (rad or m) of the second difference below: error ~1e-8 up to 3 rad
 
-
-def log_curvature(log_along: Callable[[float], np.ndarray], error: np.ndarray, speed: float) -> np.ndarray:
-    """(d/dt Jlog) ν = d²/ds² log(M exp(s ν)) at s = 0, for a log error moving along the body twist ν
-    (‖ν‖ = ``speed``): the part of ë that Jlog J̇_body q̇ leaves out. pinocchio has Hlog3 (off below
-    ~1e-3 rad and NaN at 0 in 4.1) and no second derivative of log6, so this is a central second
-    difference of its exact log; ``log_along(s)`` is log(M exp(s ν)), ``error`` that at s = 0."""
-    if speed == 0.0:
-        return np.zeros_like(error)
-    h = CURVATURE_STEP / speed  # s
-    return (log_along(h) - 2.0 * error + log_along(-h)) / (h * h)
+@numba.njit(f"void(f8[:, :], f8[:, :], f8[:, :], f8[:], {LAW_TYPES})", cache=True)
+def _log_rows(
+    target: np.ndarray,
+    placement: np.ndarray,
+    body_jacobian: np.ndarray,
+    body_drift: np.ndarray,
+    error: np.ndarray,
+    jacobian: np.ndarray,
+    v: np.ndarray,
+    ref_velocity: np.ndarray,
+    ref_acceleration: np.ndarray,
+    jdot_qdot: np.ndarray,
+    stiffness: float,
+    damping: float,
+    root_weight: float,
+    dim_weight: np.ndarray,
+    unselected: np.ndarray,
+    error_velocity: np.ndarray,
+    desired: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """:func:`lie.frame_log` (e, J, J̇q̇) then the task law (:func:`base._rows`) in one call: frame_log's
+    first four arguments, then the law's."""
+    frame_log(target, placement, body_jacobian, body_drift, v, error, jacobian, jdot_qdot)
+    _rows(
+        error,
+        jacobian,
+        v,
+        ref_velocity,
+        ref_acceleration,
+        jdot_qdot,
+        stiffness,
+        damping,
+        root_weight,
+        dim_weight,
+        unselected,
+        error_velocity,
+        desired,
+        A,
+        b,
+    )
 
 
 class FrameTaskConfig(TaskConfig):
@@ -87,3 +120,30 @@ class FrameTask(Task):
 
     def set_target(self, target: pin.SE3) -> None:
         self.target = target.copy()
+
+
+class LogFrameTask(FrameTask):
+    """A frame task whose error is a log map (:func:`lie.frame_log`) on ``body_rows`` of the frame's
+    LOCAL Jacobian and drift: all six for log₆, the angular three for log₃."""
+
+    body_rows: slice
+
+    def _frame(self, state: RobotState) -> tuple[Any, Any, Any, Any]:
+        rows = self.body_rows
+        return (
+            self.target.homogeneous,
+            state.frame_placement(self.frame_id).homogeneous,
+            state.frame_jacobian(self.frame_id, LOCAL)[rows],
+            state.frame_drift(self.frame_id, LOCAL)[rows],
+        )
+
+    def compute(self, state: RobotState) -> None:
+        frame_log(*self._frame(state), state.v, self.error, self.jacobian, self.jdot_qdot)
+
+    def update(self, state: RobotState) -> None:
+        """:meth:`Task.update` as one compiled call (frame_log, then the law), unless a subclass
+        computes e, J, J̇q̇ its own way."""
+        if type(self).compute is not LogFrameTask.compute:
+            super().update(state)
+            return
+        _log_rows(*self._frame(state), *self._law(state))
