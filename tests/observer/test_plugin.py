@@ -229,6 +229,46 @@ def test_sequential_test_flags_what_its_cusum_accumulates() -> None:
     assert np.max(evidence) == pytest.approx(2.0)  # the cap is reached and held
 
 
+def test_logged_values_are_the_published_arrays_and_reach_the_log(tmp_path: Path) -> None:
+    """log_values() (and the log row the plugin writes through log_into) give each joint's r, eps,
+    eps_exp, contact and delta, then held_off, gaps and the CUSUM evidence, as the datastore has them
+    at that step."""
+    sequential = {"delta_deg": 0.02, "h_deg_s": 0.004}
+    config = _config({"kind": "raw", "joints": list(ARM), "delta_deg": 0.05, "sequential": sequential})
+    ctrl = Controller(
+        config.model_copy(
+            update={"log": config.log.model_copy(update={"path": str(tmp_path / "log.parquet")})}
+        )
+    )
+    ctrl.start()
+    store = ctrl.datastore
+    expected = []
+    for _ in range(80):
+        ctrl.step()
+        values = {}
+        for name, key in (
+            ("r", "residual"),
+            ("eps", "eps"),
+            ("eps_exp", "eps_expected"),
+            ("contact", "contact"),
+            ("delta", "delta"),
+        ):
+            array = store.get(f"contact_observer.{key}", np.ndarray)
+            values.update({f"{name}.{j}": float(v) for j, v in zip(ARM, array, strict=True)})
+        values["held_off"] = float(store.get("contact_observer.held_off", np.ndarray))
+        values["gaps"] = float(ctrl.plugins[-1].gaps)
+        evidence = store.get("contact_observer.evidence", np.ndarray)
+        values.update({f"evidence.{j}": float(v) for j, v in zip(ARM, evidence, strict=True)})
+        assert ctrl.plugins[-1].log_values() == values
+        expected.append(values)
+    ctrl.stop()
+    table = pq.read_table(tmp_path / "log.parquet")
+    assert any(v["contact.LShoulderPitch"] or v["contact.LElbowRoll"] for v in expected)  # flags were raised
+    assert any(v["evidence.LShoulderPitch"] > 0 for v in expected)
+    for key in expected[0]:
+        np.testing.assert_array_equal(table[f"contact_observer.{key}"].to_numpy(), [v[key] for v in expected])
+
+
 def test_thresholds_per_joint_must_name_the_monitored_joints() -> None:
     joints = list(ARM)
     message = _refused({"kind": "raw", "joints": joints, "delta_deg": {j: 2.0 for j in joints[:3]}})

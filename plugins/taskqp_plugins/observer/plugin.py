@@ -37,6 +37,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
+import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -78,6 +79,33 @@ class ContactObserverConfig(PluginConfig):
     settle_cycles: Annotated[int, Field(ge=0)] = 10  # least regular cycles after a gap before flagging
     spread: bool = True  # threshold max(δ, κ · spread) where the card has a spread model; false: δ
     sequential: SequentialConfig | None = None  # also flag persistent small residuals (CUSUM); None: off
+
+
+@numba.njit("void(f8[:], f8[:], f8[:], b1[:], f8[:], f8, f8, f8[:], f8[:])", cache=True)
+def _log_into(
+    residual: np.ndarray,
+    eps: np.ndarray,
+    eps_expected: np.ndarray,
+    contact: np.ndarray,
+    delta: np.ndarray,
+    held_off: float,
+    gaps: float,
+    evidence: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Per joint r, eps, eps_exp, contact (0/1), delta, then held_off, gaps and the ``evidence`` given
+    (none without the CUSUM test), into ``out`` (compiled: the log asks every step)."""
+    n = residual.shape[0]
+    for i in range(n):
+        out[5 * i] = residual[i]
+        out[5 * i + 1] = eps[i]
+        out[5 * i + 2] = eps_expected[i]
+        out[5 * i + 3] = 1.0 if contact[i] else 0.0
+        out[5 * i + 4] = delta[i]
+    out[5 * n] = held_off
+    out[5 * n + 1] = gaps
+    for i in range(evidence.shape[0]):
+        out[5 * n + 2 + i] = evidence[i]
 
 
 class ContactObserver(Plugin):
@@ -135,6 +163,13 @@ class ContactObserver(Plugin):
         self._regular_seq = 0  # of the last state that came without a gap
         self._hold = 0  # cycles held off after the last gap
         self.gaps = 0  # states that came after a gap, since the start
+        # The log's keys, made once (the log asks every step), in _log_into's order.
+        kinds = ("r", "eps", "eps_exp", "contact", "delta")
+        self._log_keys = [f"{kind}.{j}" for j in self.joints for kind in kinds] + ["held_off", "gaps"]
+        self._logged_evidence = np.zeros(0)  # what the log takes of the evidence: none without the test
+        if config.sequential is not None:
+            self._logged_evidence = self.evidence
+            self._log_keys += [f"evidence.{j}" for j in self.joints]
 
     def _load(
         self, config: ContactObserverConfig, controller: Controller
@@ -314,15 +349,22 @@ class ContactObserver(Plugin):
         self.contact |= self.evidence > 1.0
 
     def log_values(self) -> dict[str, float]:
-        out: dict[str, float] = {}
-        for i, j in enumerate(self.joints):
-            out[f"r.{j}"] = float(self.residual[i])
-            out[f"eps.{j}"] = float(self.eps[i])
-            out[f"eps_exp.{j}"] = float(self.eps_expected[i])
-            out[f"contact.{j}"] = float(self.contact[i])
-            out[f"delta.{j}"] = float(self.delta[i])  # rad: the threshold the flag used, for readers
-            if self.cfg.sequential is not None:
-                out[f"evidence.{j}"] = float(self.evidence[i])
-        out["held_off"] = float(self.held_off)
-        out["gaps"] = float(self.gaps)
-        return out
+        """Per joint r, eps, eps_exp, contact (0/1) and delta (rad: the threshold the flag used, for
+        readers), then held_off (0/1), gaps and, with the CUSUM test, each joint's evidence."""
+        values = np.empty(len(self._log_keys))
+        self.log_into(values)
+        return dict(zip(self._log_keys, values.tolist(), strict=True))
+
+    def log_into(self, out: np.ndarray) -> None:
+        """log_values()'s values into ``out``, without the dict (the log asks every step)."""
+        _log_into(
+            self.residual,
+            self.eps,
+            self.eps_expected,
+            self.contact,
+            self.delta,
+            float(self.held_off),
+            float(self.gaps),
+            self._logged_evidence,
+            out,
+        )
