@@ -170,6 +170,7 @@ class ContactObserver(Plugin):
         if config.sequential is not None:
             self._logged_evidence = self.evidence
             self._log_keys += [f"evidence.{j}" for j in self.joints]
+        self.log_into(np.empty(len(self._log_keys)))  # compile (or load the cache) now, not in the loop
 
     def _load(
         self, config: ContactObserverConfig, controller: Controller
