@@ -45,6 +45,17 @@ def _coefficients(theta: float) -> tuple[float, float, float]:
     return alpha, beta, beta_dot
 
 
+@numba.njit("void(f8[:, :], f8[:])", cache=True)
+def _add_half_hat(M: np.ndarray, v: np.ndarray) -> None:
+    """M += ½ [v]×, [v]× the cross-product matrix of v (3)."""
+    M[0, 1] -= 0.5 * v[2]
+    M[1, 0] += 0.5 * v[2]
+    M[0, 2] += 0.5 * v[1]
+    M[2, 0] -= 0.5 * v[1]
+    M[1, 2] -= 0.5 * v[0]
+    M[2, 1] += 0.5 * v[0]
+
+
 @numba.njit("f8(f8[:, :], f8[:])", cache=True)
 def log3(R: np.ndarray, out: np.ndarray) -> float:
     """ω = log(R) into ``out`` (rad, θ ∈ [0, π]); returns θ = ‖ω‖."""
@@ -82,12 +93,7 @@ def jlog3(theta: float, w: np.ndarray, out: np.ndarray) -> None:
         for j in range(3):
             out[i, j] = beta * w[i] * w[j]
         out[i, i] += alpha
-    out[0, 1] -= 0.5 * w[2]
-    out[1, 0] += 0.5 * w[2]
-    out[0, 2] += 0.5 * w[1]
-    out[2, 0] -= 0.5 * w[1]
-    out[1, 2] -= 0.5 * w[0]
-    out[2, 1] += 0.5 * w[0]
+    _add_half_hat(out, w)
 
 
 @numba.njit("f8(f8[:, :], f8[:], f8[:])", cache=True)
@@ -122,12 +128,7 @@ def jlog6(theta: float, w: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
         for j in range(3):
             C[i, j] = u * w[j] + beta * w[i] * p[j]
         C[i, i] += beta * wp
-    C[0, 1] -= 0.5 * p[2]
-    C[1, 0] += 0.5 * p[2]
-    C[0, 2] += 0.5 * p[1]
-    C[2, 0] -= 0.5 * p[1]
-    C[1, 2] -= 0.5 * p[0]
-    C[2, 1] += 0.5 * p[0]
+    _add_half_hat(C, p)
     for i in range(3):
         for j in range(3):
             out[i, j] = A[i, j]
