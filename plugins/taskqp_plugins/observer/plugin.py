@@ -51,7 +51,6 @@ from taskqp_plugins.observer.predict import JointModels
 
 PAPER_JOINTS = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]
 Degrees = Annotated[float, Field(gt=0)]
-KEYS = ("joints", "residual", "eps", "eps_expected", "contact", "delta", "held_off", "evidence")
 
 
 class SequentialConfig(BaseModel):
@@ -328,6 +327,7 @@ class ContactObserver(Plugin):
             if self.held_off:
                 self.contact[:] = False
                 self._sums[:] = 0.0  # a catching-up arm is no evidence
+                self.evidence[:] = 0.0
         self._qd_hist[slot] = ctrl.q_d[self._mon]
         self._exp_hist[slot] = expected
         self._thr_hist[slot] = threshold
