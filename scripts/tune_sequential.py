@@ -66,19 +66,21 @@ def load(folder: Path, kappa: float, median: int) -> dict[str, Any]:
 
 
 def flags(
-    run: dict[str, Any], kappa: float, delta: float, test: tuple[float, float, float] | None
+    run: dict[str, Any], kappa: float, delta: float, test: tuple[float, float, float, bool] | None
 ) -> np.ndarray:
-    """Any joint flagged, per sample: |r| ≥ max(δ, κ · spread), or the CUSUM test (δ_s deg, κ_s, h deg·s)."""
+    """Any joint flagged, per sample: |r| ≥ max(δ, κ · spread), or the CUSUM test (δ_s deg, κ_s, h deg·s,
+    pooled: the joints' evidences summed)."""
     r, spread, dt = run["r"], run["spread"], float(run["t"][1] - run["t"][0])
     flagged = np.abs(r) >= np.maximum(np.radians(delta), kappa * spread)
     if test is not None:
-        delta_s, kappa_s, h_deg_s = test
+        delta_s, kappa_s, h_deg_s, pooled = test
         theta, h = np.maximum(np.radians(delta_s), kappa_s * spread), np.radians(h_deg_s)
         up, down = np.zeros(len(JOINTS)), np.zeros(len(JOINTS))
         for k in range(len(r)):
             up = np.clip(up + (r[k] - theta[k]) * dt, 0.0, 2 * h)
             down = np.clip(down + (-r[k] - theta[k]) * dt, 0.0, 2 * h)
-            flagged[k] |= (up > h) | (down > h)
+            evidence = np.maximum(up, down) / h
+            flagged[k] |= evidence.sum() > 1.0 if pooled else evidence > 1.0
     return np.any(flagged, axis=1) & ~run["held_off"]
 
 
@@ -160,22 +162,27 @@ def main() -> None:
     summary(f"threshold {args.delta}° alone", kappa, args.delta, None)
     # Most pushes detected; ties: fewest false alarms, then the most evidence asked (h), then the
     # highest δ_s: the most conservative of the tied.
-    candidates: list[tuple[float, float, float, float, tuple[float, float, float]]] = []
+    candidates: list[tuple[float, float, float, float, tuple[float, float, float, bool]]] = []
     for test in itertools.product(
-        (0.2, 0.3, 0.4, 0.5, 0.7), (2.5, 3.5, 5.0, 7.0), (0.05, 0.08, 0.1, 0.15, 0.2, 0.3)
+        (0.2, 0.3, 0.4, 0.5, 0.7),
+        (2.5, 3.5, 5.0, 7.0),
+        (0.05, 0.08, 0.1, 0.15, 0.2, 0.3),
+        (False, True),
     ):
         rate = false_per_min(calibration, kappa, args.delta, test)
         if rate <= args.max_false:
             share = detected(tune, kappa, args.delta, test)
             print(
-                f"  δ_s {test[0]}°, κ_s {test[1]}, h {test[2]} deg·s: {rate:.2f}/min, "
+                f"  δ_s {test[0]}°, κ_s {test[1]}, h {test[2]} deg·s, pooled {test[3]}: {rate:.2f}/min, "
                 f"tuning {100 * share:.1f} %"
             )
             candidates.append((share, -rate, test[2], test[0], test))
     if not candidates:
         raise SystemExit(f"no variant at ≤ {args.max_false} false alarms/min")
     test = max(candidates)[-1]
-    summary(f"chosen δ_s {test[0]}°, κ_s {test[1]}, h {test[2]} deg·s", kappa, args.delta, test)
+    summary(
+        f"chosen δ_s {test[0]}°, κ_s {test[1]}, h {test[2]} deg·s, pooled {test[3]}", kappa, args.delta, test
+    )
 
 
 if __name__ == "__main__":

@@ -28,14 +28,16 @@ def test_random_posture_contract() -> None:
     )
 
 
-def test_posture_sequence_contract() -> None:
+@pytest.mark.parametrize("interpolate", [False, True])
+def test_posture_sequence_contract(interpolate: bool) -> None:
     check_plugin(
         "posture_sequence",
         {
             "waypoints": [
                 {"at": 0.0, "target": {"LShoulderPitch": 0.2}},
                 {"at": 0.3, "target": {"LShoulderPitch": -0.2}},
-            ]
+            ],
+            "interpolate": interpolate,
         },
         CONTROLLER,
     )
@@ -66,6 +68,47 @@ def test_posture_sequence_reaches_waypoints(tmp_path: Path) -> None:
     assert abs(q[-1] + 0.4) < 0.01
     assert table.num_rows == round(4.0 / 0.012)
     assert table.schema.metadata[b"robot"] == b"pepper"
+
+
+@pytest.mark.parametrize("loop", [False, True])
+def test_posture_sequence_interpolates_the_reference_linearly(loop: bool) -> None:
+    """interpolate: the reference the posture task tracks ramps from each waypoint's value to the next's,
+    reaching it at its time; joints the next waypoint does not name keep theirs; with loop, every
+    period ramps again from where the last one ended."""
+    waypoints = [
+        {"at": 0.0, "target": {"LShoulderPitch": 0.4, "LElbowRoll": -0.5}},
+        {"at": 1.2, "target": {"LShoulderPitch": -0.4}},
+        {"at": 1.8, "target": {"LShoulderPitch": 0.1}},
+    ]
+    plugin = {"type": "posture_sequence", "waypoints": waypoints, "interpolate": True}
+    if loop:
+        plugin |= {"loop": True, "period": 2.4}
+    config = ControllerConfig.model_validate(
+        {**CONTROLLER, "tasks": [{"type": "posture", "stiffness": 100.0}], "plugins": [plugin]}
+    )
+    ctrl = Controller(config, robot=robot("pepper"))
+    task = ctrl.tasks["posture"]
+    pitch, elbow = (ctrl.robot.joint_index(j) for j in ("LShoulderPitch", "LElbowRoll"))
+    ctrl.start()
+    times, pitches, elbows, q_d = [], [], [], []
+    for _ in range(round(4.0 / ctrl.dt)):
+        times.append(ctrl.time)
+        ctrl.step()
+        pitches.append(task.target[pitch])
+        elbows.append(task.target[elbow])
+        q_d.append(ctrl.q_d[pitch])
+    ctrl.stop()
+    t = np.asarray(times)
+    phase = t - 2.4 * np.floor((t + 1e-9) / 2.4) if loop else t
+    ramp = np.interp(phase, [0.0, 1.2, 1.8], [0.4, -0.4, 0.1])
+    if not loop:  # from 1.8 s on, the last waypoint's value is held
+        ramp[t >= 1.8] = 0.1
+    else:  # each period restarts at the first waypoint (a step back to 0.4, set at its time 0)
+        ramp[phase >= 1.8] = 0.1
+    assert np.allclose(pitches, ramp, atol=1e-9, rtol=0)
+    assert np.allclose(elbows, -0.5)
+    speed = np.diff(q_d) / ctrl.dt  # the arm follows the ramp at its speed, 0.8 / 1.2 s, once in step
+    assert np.median(speed[(t[1:] > 0.8) & (t[1:] < 1.2)]) == pytest.approx(-0.8 / 1.2, rel=0.05)
 
 
 def test_unknown_task_in_plugin_is_a_config_error() -> None:

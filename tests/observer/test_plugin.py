@@ -122,7 +122,8 @@ def test_spread_threshold_is_the_card_s_in_the_loop(trained: Path, tmp_path: Pat
     frame = {"episode": np.zeros(log.num_rows, int)}
     for kind in ("q_d", "qdot_d", "qddot_d", "tau_d", "q"):
         frame |= {f"{kind}.{j}": np.asarray(log[f"{kind}.{j}"]) for j in arm}
-    raised = by_test = 0  # samples where the spread raised the threshold; flagged by the test alone
+    raised = 0  # samples where the spread raised the threshold
+    by_threshold, evidence, logged = {}, {}, {}  # per joint: |r| ≥ threshold; recurrence; published
     for joint in JOINTS:
         m = fitted[joint]
         assert m.spread is not None and m.spread_k > 0
@@ -135,16 +136,22 @@ def test_spread_threshold_is_the_card_s_in_the_loop(trained: Path, tmp_path: Pat
         r = np.asarray(log[f"contact_observer.r.{joint}"])
         theta = np.maximum(np.radians(SEQUENTIAL["delta_deg"]), SEQUENTIAL["kappa"] * spread)[:-offset]
         h, up, down = np.radians(SEQUENTIAL["h_deg_s"]), 0.0, 0.0
-        evidence = np.zeros(log.num_rows)
+        evidence[joint] = np.zeros(log.num_rows)
         for k in range(offset, log.num_rows):
             up = min(max(up + (r[k] - theta[k - offset]) * card.dt, 0.0), 2 * h)
             down = min(max(down + (-r[k] - theta[k - offset]) * card.dt, 0.0), 2 * h)
-            evidence[k] = max(up, down) / h
-        assert np.allclose(np.asarray(log[f"contact_observer.evidence.{joint}"]), evidence, atol=1e-4, rtol=0)
-        flag = np.asarray(log[f"contact_observer.contact.{joint}"])
-        by_threshold = np.abs(r[offset:]) >= threshold[offset:]
-        assert np.array_equal(flag[offset:] == 1.0, by_threshold | (evidence[offset:] > 1.0))
-        by_test += int(np.sum(~by_threshold & (evidence[offset:] > 1.0)))
+            evidence[joint][k] = max(up, down) / h
+        logged[joint] = np.asarray(log[f"contact_observer.evidence.{joint}"])
+        assert np.allclose(logged[joint], evidence[joint], atol=1e-4, rtol=0)
+        by_threshold[joint] = np.abs(r) >= threshold
+    # The test is pooled (the default): past 1 in sum, every joint with evidence is flagged.
+    pooled = np.sum([logged[j] for j in JOINTS], axis=0) > 1.0
+    by_test = 0  # samples flagged by the test alone
+    for joint in JOINTS:
+        flag = np.asarray(log[f"contact_observer.contact.{joint}"])[offset:] == 1.0
+        tested = (pooled & (logged[joint] > 0.0))[offset:]
+        assert np.array_equal(flag, by_threshold[joint][offset:] | tested)
+        by_test += int(np.sum(~by_threshold[joint][offset:] & tested))
     assert raised > 0 and by_test > 0
     fixed = Controller(
         _config({"models": str(trained), "kind": "xgboost+history", "delta_deg": 0.3, "spread": False})
@@ -201,11 +208,13 @@ def test_thresholds_per_joint_flag_each_joint_at_its_own() -> None:
     assert seen.tolist() == [True, False, False, True]  # the moved joints cross 0.05–0.07°, none 40°
 
 
-def test_sequential_test_flags_what_its_cusum_accumulates() -> None:
+@pytest.mark.parametrize("pooled", [False, True])
+def test_sequential_test_flags_what_its_cusum_accumulates(pooled: bool) -> None:
     """sequential: S⁺ and S⁻ of every joint follow Page's recurrence on the published r, capped at 2h;
-    a joint is flagged while |r| ≥ δ or its evidence max(S⁺, S⁻)/h exceeds 1. With δ out of reach the
-    moving joints are flagged by the test alone, the still ones never."""
-    seq = {"delta_deg": 0.02, "kappa": 5.0, "h_deg_s": 0.004}
+    a joint is flagged while |r| ≥ δ or its evidence max(S⁺, S⁻)/h exceeds 1 — pooled: while the
+    evidences' sum exceeds 1 and the joint has some. With δ out of reach the moving joints are flagged
+    by the test alone, the still ones never."""
+    seq = {"delta_deg": 0.02, "kappa": 5.0, "h_deg_s": 0.004, "pooled": pooled}
     ctrl = Controller(_config({"kind": "raw", "joints": list(ARM), "delta_deg": 40.0, "sequential": seq}))
     ctrl.start()
     store = ctrl.datastore
@@ -223,7 +232,8 @@ def test_sequential_test_flags_what_its_cusum_accumulates() -> None:
         up = np.clip(up + (r[k] - theta) * dt, 0.0, 2 * h)
         down = np.clip(down + (-r[k] - theta) * dt, 0.0, 2 * h)
         assert np.allclose(evidence[k], np.maximum(up, down) / h, rtol=0, atol=1e-9)
-        assert np.array_equal(flags[k], evidence[k] > 1.0)  # |r| never reaches 40°
+        by_test = (evidence[k] > 0.0) & (evidence[k].sum() > 1.0) if pooled else evidence[k] > 1.0
+        assert np.array_equal(flags[k], by_test)  # |r| never reaches 40°
     assert [logged[f"evidence.{j}"] for j in ARM] == pytest.approx(evidence[-1].tolist())
     assert np.any(flags, axis=0).tolist() == [j in JOINTS for j in ARM]  # random_posture moves JOINTS
     assert np.max(evidence) == pytest.approx(2.0)  # the cap is reached and held

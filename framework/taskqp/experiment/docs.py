@@ -34,7 +34,7 @@ def checks(name: str, exp: ExperimentConfig, document: dict[str, Any]) -> list[s
     """The issue's 'done when' figures for every condition with an observer, from the aggregates."""
     lines = []
     with_observer = [c.name for c in exp.conditions if any(p.get("type") == exp.observer for p in c.plugins)]
-    if name == "stop_on_contact":
+    if name in ("stop_on_contact", "approach_speed"):
         for condition in with_observer:
             delays = [_value(document, c.name, condition, "detection_delay_ms.max") for c in exp.cases]
             peaks = [
@@ -197,9 +197,17 @@ impact itself (*contact to peak force*), and the shoulder roll's actuator reache
 before any residual can cross δ (*contact to actuator saturation* against *detection delay*): no
 reaction to a detection can lower that peak, and a stop at K_c = 0 holds q_d where it was, past the
 back, so the arm presses on at the limit. Yielding (Table I's gains) is what lowers the final force
-and the impulse. In `guided_compliance` a push of 5–20 N in a random direction often loads no joint
+and the impulse. `approach_speed` ramps the roll instead: slow enough, the residual builds before the
+force and the stop lowers the peak, but the detection then comes hundreds of ms after the contact
+(the residual grows at the approach speed: δ at 0.05 rad/s takes ~0.7 s); a detection within 100 ms
+and a peak 3× lower do not come at one speed. Whatever the approach, the threshold alone needs
+kp·δ = 1.05 N·m on the roll (30 N·m/rad × 2°), 39 % of its 2.67 N·m effort limit, before it can act.
+In `guided_compliance` a push of 5–20 N in a random direction often loads no joint
 by kp·δ (*pushes within reach*): a threshold on the tracking error cannot see it, whatever the model;
-the observer's share of the pushes within reach is the figure that speaks of the observer.
+the observer's share of the pushes within reach is the figure that speaks of the observer. The push
+impulse is bounded by how fast Eq. 1 yields, not by the detection: the raw threshold, which flags
+nearly every push within ~40 ms (and the free motion too), lowers it no more than the learned
+observers do.
 
 Regenerate this page (about {minutes} minutes on 2 cores): `python -m taskqp.experiment.docs --seeds 5`.
 """
@@ -219,11 +227,18 @@ def main(argv: list[str] | None = None) -> int:
     target = docs / "figures" / "experiments"
     target.mkdir(parents=True, exist_ok=True)
     sections, wall = [], 0.0
-    for name in ("stop_on_contact", "threshold_calibration", "guided_compliance", "release_transition"):
+    for name in (
+        "stop_on_contact",
+        "approach_speed",
+        "threshold_calibration",
+        "guided_compliance",
+        "release_transition",
+    ):
         exp = ExperimentConfig.load(resolve(name))
         if args.duration:
             exp = exp.model_copy(update={"duration": args.duration})
-        seeds = 1 if name == "stop_on_contact" else args.seeds  # exp. 1: one run per target
+        one_run = name in ("stop_on_contact", "approach_speed")  # exp. 1: one run per target
+        seeds = 1 if one_run else args.seeds
         saved = out / name / "metrics.json"
         document = json.loads(saved.read_text()) if args.reuse else run_and_report(exp, seeds, out / name)
         if document is None:

@@ -1,9 +1,10 @@
-"""``posture_sequence``: scripted posture targets at given times."""
+"""``posture_sequence``: scripted posture targets at given times, as steps or as linear ramps."""
 
 from __future__ import annotations
 
 from typing import Annotated
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from taskqp.controller import Controller
@@ -24,6 +25,10 @@ class PostureSequenceConfig(PluginConfig):
     waypoints: list[Waypoint]
     loop: bool = False  # start over once ``period`` s have passed since the (re)start
     period: Annotated[float, Field(gt=0)] | None = None  # s, with loop
+    # false: each waypoint's target is set when its time comes (a step); true: the target of each joint
+    # a waypoint names moves linearly from where it was at the previous waypoint (or the start), and
+    # reaches the waypoint's value at its time (a ramp at a set speed)
+    interpolate: bool = False
 
 
 def posture_task(ctrl: Controller, name: str) -> PostureTask:
@@ -47,23 +52,43 @@ class PostureSequence(Plugin):
             for joint in wp.target:
                 controller.robot.joint_index(joint, loc=("waypoints", i, "target", joint))
         self._waypoints = sorted(config.waypoints, key=lambda w: w.at)
+        robot = controller.robot
+        self._indices = [
+            np.array([robot.joint_index(j) for j in w.target], dtype=int) for w in self._waypoints
+        ]
+        self._values = [np.array(list(w.target.values()), dtype=float) for w in self._waypoints]
         self._next = 0
         self._t0 = 0.0
+        self._ramp_from = self.task.target.copy()  # rad: the target when the last waypoint was reached
+        self._ramp_t = 0.0  # s after start: when it was reached
 
     def reset(self, ctrl: Controller) -> None:
+        self._restart(ctrl)
+
+    def _restart(self, ctrl: Controller) -> None:
         self._next = 0
         self._t0 = ctrl.time
+        self._ramp_from = self.task.target.copy()
+        self._ramp_t = 0.0
 
     def before(self, ctrl: Controller) -> None:
         t = ctrl.time - self._t0
-        while self._next < len(self._waypoints) and self._waypoints[self._next].at <= t + 1e-9:
-            self.task.set_target(self._waypoints[self._next].target)
-            self._next += 1
         if self.cfg.loop and self._next == len(self._waypoints):
             period = self.cfg.period or self._waypoints[-1].at
             if t + 1e-9 >= period:  # the same rounding allowance as the waypoint times
-                self._next = 0
-                self._t0 = ctrl.time
+                self._restart(ctrl)  # before the waypoints: the first of the period is set at its time
+                t = 0.0
+        while self._next < len(self._waypoints) and self._waypoints[self._next].at <= t + 1e-9:
+            self.task.set_target(self._waypoints[self._next].target)
+            self._ramp_from[:] = self.task.target
+            self._ramp_t = self._waypoints[self._next].at
+            self._next += 1
+        if self.cfg.interpolate and self._next < len(self._waypoints):
+            # the next waypoint is still ahead: at > t ≥ the last one's time
+            idx, value = self._indices[self._next], self._values[self._next]
+            s = (t - self._ramp_t) / (self._waypoints[self._next].at - self._ramp_t)
+            start = self._ramp_from[idx]
+            self.task.target[idx] = start + s * (value - start)
 
     def log_values(self) -> dict[str, float]:
         return {"waypoint": float(self._next)}

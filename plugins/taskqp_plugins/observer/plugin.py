@@ -13,7 +13,10 @@ threshold θ = max(δ_s, κ_s · spread) accumulates its excess, S⁺ ← S⁺ +
 (−r − θ) dt, each kept in [0, 2h], and contact is also flagged while S⁺ or S⁻ exceeds h. A push too
 weak to lift |r| to δ but held for a few hundred ms is flagged; a free-motion error as large but
 brief is not. The cap bounds how long the flag outlasts the push (h / (θ − |r|) at most). Published
-as ``evidence`` = max(S⁺, S⁻) / h (≥ 1: flagged by the test).
+as ``evidence`` = max(S⁺, S⁻) / h. With ``pooled`` (the default) the test weighs the joints together:
+a push on a link loads every joint up the chain, while a free-motion misprediction is mostly one
+joint's, so when the joints' evidences sum past 1 every joint with some evidence is flagged (one past
+1 is then flagged too); ``pooled: false`` flags each joint on its own evidence past 1.
 
 With ``median_window`` W > 1 the flag (and the published r) use the median of the last W residuals:
 it rejects isolated spikes but delays a step response by about W/2 cycles (W = 50, the authors' later
@@ -64,6 +67,7 @@ class SequentialConfig(BaseModel):
     delta_deg: Degrees = 0.2  # deg: δ_s, the least residual that accumulates
     kappa: Annotated[float, Field(ge=0)] = 5.0  # κ_s: θ's multiple of the spread (models with one)
     h_deg_s: Degrees = 0.1  # deg·s: the accumulated excess that flags contact
+    pooled: bool = True  # flag on the joints' evidences summed (see the module docstring)
 
 
 class ContactObserverConfig(PluginConfig):
@@ -347,7 +351,10 @@ class ContactObserver(Plugin):
         np.clip(sums, 0.0, 2.0 * h, out=sums)
         np.max(sums, axis=0, out=self.evidence)
         self.evidence /= h
-        self.contact |= self.evidence > 1.0
+        if not cfg.pooled:
+            self.contact |= self.evidence > 1.0
+        elif self.evidence.sum() > 1.0:
+            self.contact |= self.evidence > 0.0
 
     def log_values(self) -> dict[str, float]:
         """Per joint r, eps, eps_exp, contact (0/1) and delta (rad: the threshold the flag used, for
