@@ -6,9 +6,9 @@
 # with history features, `models: pepper`) at δ = 2.0°, the lowest threshold of etc/experiments/
 # threshold_calibration.yaml (this motion on other seeds, no pushes) with at most 0.5 false alarms a
 # minute, half the bound of the issue for the spread between seeds (0.3 measured; docs/experiments.md),
-# with the CUSUM test beside it (`sequential`, pooled over the joints) and a median of 3 on r, their defaults chosen by
-# scripts/tune_sequential.py on seeds 5–14, not these: a push too weak to lift |r| to δ but held is
-# flagged. Conditions: compliance with the dwell-and-blend release, compliance switching straight back
+# with the CUSUM test beside it (`sequential`, pooled over the joints) and a median of 3 on r, their
+# defaults chosen by scripts/tune_sequential.py on seeds 5–14, not these: a push too weak to lift |r|
+# to δ but held is flagged. Conditions: compliance with the dwell-and-blend release, compliance switching straight back
 # (the paper's abrupt release), the threshold alone (no CUSUM, no median), the paper's own observer
 # (xgboost, 2.5°), the raw threshold (ε_exp = 0, the baseline) at the same δ, and the stiff arm (no
 # compliance).
