@@ -111,6 +111,21 @@ def test_posture_sequence_interpolates_the_reference_linearly(loop: bool) -> Non
     assert np.median(speed[(t[1:] > 0.8) & (t[1:] < 1.2)]) == pytest.approx(-0.8 / 1.2, rel=0.05)
 
 
+def test_unknown_joint_in_a_waypoint_is_named_where_it_is() -> None:
+    from taskqp.errors import ConfigError
+
+    waypoints = [{"at": 0.5, "target": {"LShoulderPitch": 0.1}}, {"at": 0.2, "target": {"Nope": 0.1}}]
+    config = ControllerConfig.model_validate(
+        {
+            **CONTROLLER,
+            "tasks": [{"type": "posture", "stiffness": 40.0}],
+            "plugins": [{"type": "posture_sequence", "waypoints": waypoints, "interpolate": True}],
+        }
+    )
+    with pytest.raises(ConfigError, match=r"plugins\[0\]\.waypoints\[1\]\.target\.Nope"):
+        Controller(config, robot=robot("pepper"))
+
+
 def test_unknown_task_in_plugin_is_a_config_error() -> None:
     from taskqp.errors import ConfigError
 

@@ -48,14 +48,14 @@ class PostureSequence(Plugin):
         super().__init__(config, controller)
         self.cfg = config
         self.task = posture_task(controller, config.task)
-        for i, wp in enumerate(config.waypoints):
-            for joint in wp.target:
-                controller.robot.joint_index(joint, loc=("waypoints", i, "target", joint))
-        self._waypoints = sorted(config.waypoints, key=lambda w: w.at)
         robot = controller.robot
-        self._indices = [
-            np.array([robot.joint_index(j) for j in w.target], dtype=int) for w in self._waypoints
+        indices = [  # of each waypoint's joints in the joint vector; an unknown name is a ConfigError
+            np.array([robot.joint_index(j, loc=("waypoints", i, "target", j)) for j in wp.target], dtype=int)
+            for i, wp in enumerate(config.waypoints)
         ]
+        order = sorted(range(len(config.waypoints)), key=lambda i: config.waypoints[i].at)
+        self._waypoints = [config.waypoints[i] for i in order]
+        self._indices = [indices[i] for i in order]
         self._values = [np.array(list(w.target.values()), dtype=float) for w in self._waypoints]
         self._next = 0
         self._t0 = 0.0
