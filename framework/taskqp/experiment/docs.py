@@ -207,7 +207,9 @@ by kp·δ (*pushes within reach*): a threshold on the tracking error cannot see 
 the observer's share of the pushes within reach is the figure that speaks of the observer. The push
 impulse is bounded by how fast Eq. 1 yields, not by the detection: the raw threshold, which flags
 nearly every push within ~40 ms (and the free motion too), lowers it no more than the learned
-observers do.
+observers do. A stiffer hold yields faster (`compliance.stiffness` 40–60 1/s²: 1.9–2.1× over seeds
+0–9), but then follows every change of r and of the generator's reference as fast, and the release
+jumps come back (1.5–6.5 rad/s² per step against 0.3 here).
 
 Regenerate this page (about {minutes} minutes on 2 cores): `python -m taskqp.experiment.docs --seeds 5`.
 """
