@@ -102,6 +102,9 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
     spawn_robot: Spawn, tmp_path: Path
 ) -> None:
     robot = spawn_robot("--realtime")
+    model = load_robot("pepper")
+    yaw = JOINTS.index("HeadYaw")
+    near_limit = model.limits.upper[yaw] - 0.1  # rad
     config = tmp_path / "kill.yaml"
     config.write_text(CONTROLLER_YAML.format(port=robot.port, extra=""))
     watcher = open_session("controller", endpoint=robot.endpoint)  # listens only: no token, no commands
@@ -109,7 +112,9 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
     sub = watcher.declare_subscriber(KEYS.state, _collect(states))
     run = subprocess.Popen([TASKQP, "run", str(config)], stderr=subprocess.DEVNULL)
     try:
-        _wait_for(lambda: bool(states) and states[-1].last_applied_seq > 200, 180, "200 commands applied")
+        # Killed once the head is at its limit: the realtime robot counts cycles from its own start, so a
+        # count of commands since then says little of how far a controller that started late drove it.
+        _wait_for(lambda: bool(states) and states[-1].q[yaw] > near_limit, 180, "the head at its limit")
         killed_ns = time.monotonic_ns()  # the robot stamps its states on the same clock (send_ns)
         run.kill()
         run.wait(10)
@@ -128,15 +133,13 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
     killed = 1 + max(s.seq for s in states if s.send_ns <= killed_ns)  # the first cycle after the kill
     assert first_held.seq - max(killed, first_after.seq) <= 3, (killed, first_after.seq, first_held.seq)
     assert all(s.holding for s in states if s.seq >= first_held.seq)
-    model = load_robot("pepper")
     q = np.array([s.q for s in states])
     stop = 0.02 + 2e-3  # rad: the hard stops sit 0.02 rad past the limits; encoder noise and counts
     below, above = model.limits.lower - stop - q, q - model.limits.upper - stop
     assert np.all(below <= 0) and np.all(above <= 0), [
         (JOINTS[j], float(max(below[:, j].max(), above[:, j].max()))) for j in range(len(JOINTS))
     ]
-    yaw = JOINTS.index("HeadYaw")
-    assert q[-1, yaw] > model.limits.upper[yaw] - 0.1  # it did drive the head to its limit, and held there
+    assert q[-1, yaw] > near_limit  # it did drive the head to its limit, and held there
 
 
 def test_the_last_state_a_robot_sends_before_leaving_is_read_then_its_leaving(
