@@ -4,8 +4,8 @@ Measured from the robot's own states (a passive Zenoh subscriber) and /proc:
 
 * missed cycles (ticks the robot skipped, its `missed_cycles` counter) and late cycles (states sent
   more than --late-ms after their tick t0 + i·control_dt);
-* the drift of the cycle clock: slope of the schedule's phase (the 10th percentile of send time −
-  tick, per tenth of the run) over the run, µs per minute;
+* the drift of the cycle clock: slope of the schedule's phase (the lower envelope of send time − tick,
+  `taskqp.bench.schedule`) over the run, µs per minute;
 * resident memory of both processes, after a warm-up minute (or a tenth of the run) and at the end;
 * refused commands and watchdog holds (both 0 in a healthy run).
 
@@ -28,6 +28,8 @@ import numpy as np
 import zenoh
 
 from taskqp import protocol as p
+from taskqp.bench.link import resident_mib
+from taskqp.bench.schedule import lateness_s, phase_drift_us_per_min
 from taskqp.robot.model import load_robot
 from taskqp.zenoh_config import free_loopback_port, open_session
 
@@ -52,13 +54,6 @@ plugins:
 """
 
 
-def rss_mb(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    raise RuntimeError(f"no VmRSS for {pid}")
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=60.0)
@@ -73,6 +68,7 @@ def main() -> int:
         help="run both processes under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE), as a "
         "deployment would; 0 (default): the normal scheduler",
     )
+    parser.add_argument("--samples", type=Path, help="save the measured states' seq, send_ns, missed (.npz)")
     args = parser.parse_args()
     port = free_loopback_port()
     taskqp = str(Path(sys.executable).with_name("taskqp"))
@@ -107,7 +103,8 @@ def main() -> int:
             while not (last and last[0].last_applied_seq > 100) and time.monotonic() < deadline:
                 time.sleep(0.1)  # both processes up and stepping: their memory is loaded
             time.sleep(warmup)
-            rss0 = {"robot": rss_mb(robot.pid), "controller": rss_mb(controller.pid)}
+            pids = {"robot": robot.pid, "controller": controller.pid}
+            rss0 = {name: resident_mib(pid) for name, pid in pids.items()}
             with lock:
                 first = len(samples)
             end = time.monotonic() + total - warmup
@@ -122,7 +119,9 @@ def main() -> int:
                     flush=True,
                 )
             early = robot.poll() is not None or controller.poll() is not None
-            rss1 = {} if early else {"robot": rss_mb(robot.pid), "controller": rss_mb(controller.pid)}
+            with lock:
+                final = last[0]  # the counters before the controller is stopped (which the robot holds for)
+            rss1 = {} if early else {name: resident_mib(pid) for name, pid in pids.items()}
         finally:
             controller.terminate()
             _, err = controller.communicate(timeout=30)
@@ -135,17 +134,12 @@ def main() -> int:
         return 1
     with lock:
         seq, send, missed = (np.array(column, dtype=float) for column in zip(*samples[first:], strict=True))
-        final = last[0]
-    dt = 0.012
-    tick = (seq + missed) - (seq[0] + missed[0])  # ticks since the first sample, skipped ones included
-    lateness = (send - send[0]) * 1e-9 - tick * dt  # s, relative to the first sample's
+    if args.samples:
+        np.savez(args.samples, seq=seq, send_ns=send, missed=missed)
+    lateness = lateness_s(seq, missed, send, dt=0.012)
     lateness -= np.percentile(lateness, 1)  # the schedule's phase: the earliest states are on time
     minutes = (send - send[0]) * 1e-9 / 60
-    # The schedule's phase is the lower envelope of the lateness (a loaded machine only adds lateness):
-    # its 10th percentile in each tenth of the run, and the drift the slope of a line through them.
-    chunks = np.array_split(np.arange(len(seq)), 10)
-    phase = [np.percentile(lateness[c], 10) for c in chunks]
-    drift = np.polyfit([np.median(minutes[c]) for c in chunks], phase, 1)[0] * 1e6  # µs/min
+    drift = phase_drift_us_per_min(minutes, lateness)
     late = int(np.count_nonzero(lateness > args.late_ms * 1e-3))
     growth = {k: rss1[k] - rss0[k] for k in rss0}
     c = final.counters

@@ -139,7 +139,10 @@ def test_controller_killed_the_robot_holds_within_3_cycles_inside_its_limits(
     assert np.all(below <= 0) and np.all(above <= 0), [
         (JOINTS[j], float(max(below[:, j].max(), above[:, j].max()))) for j in range(len(JOINTS))
     ]
-    assert q[-1, yaw] > near_limit  # it did drive the head to its limit, and held there
+    # The hold began with the head at its limit, the case the limits are checked for. (Not the last
+    # state: the hold keeps the last command, which a head killed while it overshot sits below.)
+    held = np.array([s.seq >= first_held.seq for s in states])
+    assert q[held, yaw].max() > near_limit
 
 
 def test_the_last_state_a_robot_sends_before_leaving_is_read_then_its_leaving(
@@ -148,7 +151,7 @@ def test_the_last_state_a_robot_sends_before_leaving_is_read_then_its_leaving(
     """A robot process that stops after --max-cycles 3 publishes state 3, then withdraws its token.
     A controller that reads only once the process is gone still gets state 3; the next read says the
     robot left. (It said so at once, losing state 3, when the token's end was seen first: on a loaded
-    machine, often.)"""
+    machine, often; or when a wake-up was queued before state 3, or wake-ups filled the ring after it.)"""
     robot = spawn_robot("--max-cycles", "3")
     interface, sensors = connect(robot)
     zeros = np.zeros(len(sensors.q))
@@ -158,6 +161,7 @@ def test_the_last_state_a_robot_sends_before_leaving_is_read_then_its_leaving(
     interface.write(Command(sensors.q, zeros, zeros, sensors.seq))
     assert robot.popen.wait(60) == 0, robot.output()
     _wait_for(lambda: interface._robot_left, 10, "the robot's token to go")
+    time.sleep(65 * interface._tick)  # longer than the ring's 64 entries of wake-ups: none may push 3 out
     assert interface.read().seq == 3
     with pytest.raises(InterfaceError, match="left"):
         interface.read()

@@ -76,6 +76,9 @@ class ZenohInterface(RobotInterface):
         self._closed = threading.Event()
         self._robot_left = False
         self._tick = min(0.05, config.timeout / 10)  # s, how late a timeout may be noticed
+        # Wake-ups are sent only while a read blocks: queued while nobody reads, they would fill the
+        # ring and push out the states behind them (a robot's last state among them).
+        self._blocked = False
         # start()'s state, returned again by a read() that comes before any write(): the controller loop
         # reads at the top of every step, the first included, and a lockstep robot sends nothing new until
         # that state is answered.
@@ -267,7 +270,8 @@ class ZenohInterface(RobotInterface):
 
     def _wake(self) -> None:
         while not self._closed.wait(self._tick):
-            self._poke()
+            if self._blocked:
+                self._poke()
 
     def _on_robot_alive(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.DELETE:
@@ -307,10 +311,19 @@ class ZenohInterface(RobotInterface):
     def _next(self, timeout: float) -> Sensors:
         deadline = time.monotonic() + timeout
         while True:
-            sensors = self._decode(self._states.recv().payload.to_bytes())
+            self._blocked = True
+            try:
+                sample = self._states.recv()
+            finally:
+                self._blocked = False
+            sensors = self._decode(sample.payload.to_bytes())
             if sensors is not None:
                 return sensors
             if self._robot_left:  # only once the states received before are read: the last one counts
+                # A wake-up queued before the last state must not hide it: read what is queued first.
+                while (queued := self._states.try_recv()) is not None:
+                    if (sensors := self._decode(queued.payload.to_bytes())) is not None:
+                        return sensors
                 left = f"robot process on {self.keys.prefix} left (its liveliness token is gone)"
                 raise InterfaceError(left)
             if time.monotonic() >= deadline:
