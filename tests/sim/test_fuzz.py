@@ -4,11 +4,11 @@ run). The long version is scripts/fuzz_long.py."""
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import zenoh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -61,6 +61,20 @@ def test_any_touch_bytes_are_refused_or_within_the_documented_bounds(data: st.Da
     assert 9 - p.TOUCH_WINDOW < head.seq <= 9 and hostile.same_bits(head.stamp, head.seq * DT)
 
 
+def _once_counted(client: RawClient, sent: dict[str, int], timeout: float = 10.0) -> p.StateMsg:
+    """The newest state once the robot has counted as many commands and touches as were sent, or at
+    ``timeout`` s: the last ones may still be in flight when the attack ends (a loaded machine delays
+    them by cycles). Counted, not refused: an accepted one still fails the test."""
+    deadline = time.monotonic() + timeout
+    state = client.latest(after=client.last.seq + 3)
+    while time.monotonic() < deadline:
+        c = state.counters
+        if c.refused >= sent["commands"] and c.touches + c.touches_refused >= sent["touches"]:
+            break
+        state = client.latest(after=state.seq)
+    return state
+
+
 def test_a_live_robot_survives_hostile_commands_and_touches_and_obeys_only_its_controller(
     spawn_robot: Callable[..., Any],
 ) -> None:
@@ -70,9 +84,7 @@ def test_a_live_robot_survives_hostile_commands_and_touches_and_obeys_only_its_c
     proc = spawn_robot("--realtime")
     ours = RawClient(proc.endpoint)
     rogue = RawClient(proc.endpoint, token=False)
-    touches = rogue.session.declare_publisher(
-        p.Keys("pepper").touch, congestion_control=zenoh.CongestionControl.BLOCK
-    )
+    touches = rogue.touch_publisher()
     yaw = JOINTS.index("HeadYaw")
     q0 = ours.last.q.copy()
     poison = q0.copy()
@@ -101,7 +113,7 @@ def test_a_live_robot_survives_hostile_commands_and_touches_and_obeys_only_its_c
 
     try:
         attack()
-        final = ours.latest(after=ours.last.seq + 3)
+        final = _once_counted(ours, sent)
     finally:
         rogue.close()
         ours.close()
